@@ -12,5 +12,11 @@ using Runner = std::function<int()>;
 
 Runner register_fk(CLI::App& app);
 Runner register_convergence(CLI::App& app);
+Runner register_ik(CLI::App& app);
+Runner register_path(CLI::App& app);
+Runner register_run(CLI::App& app);
+Runner register_validate(CLI::App& app);
+Runner register_info(CLI::App& app);
+Runner register_stiffness(CLI::App& app);
 
 }  // namespace vcmap::cli

@@ -16,6 +16,12 @@ int main(int argc, char** argv) {
   std::vector<Runner> runners;
   runners.push_back(register_fk(app));
   runners.push_back(register_convergence(app));
+  runners.push_back(register_ik(app));
+  runners.push_back(register_path(app));
+  runners.push_back(register_run(app));
+  runners.push_back(register_validate(app));
+  runners.push_back(register_info(app));
+  runners.push_back(register_stiffness(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

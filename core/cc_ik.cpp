@@ -113,7 +113,7 @@ bool two_arc_chain(const Robot& robot, const Eigen::Vector3d& y, const Eigen::Ve
 
 TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
                               const Eigen::Matrix3d& R2, double stem_coupling,
-                              const TwoArcSolution* start) {
+                              const TwoArcSolution* start, bool any_feed) {
   TwoArcSolution out;
   const double L1 = robot.region(1).length, L2 = robot.region(2).length;
   const double L = L1 + L2;
@@ -127,16 +127,19 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     return true;
   };
   // Newton with central-difference Jacobian and backtracking. The residual itself is
-  // exact, so the solution is exact whatever the Jacobian's accuracy.
+  // exact, so the solution is exact whatever the Jacobian's accuracy. A start that has
+  // not gained a factor 10 after 8 iterations is abandoned (another branch or none).
   auto newton = [&](Eigen::Vector3d y, Eigen::Vector3d* sol, int* its) {
     Eigen::Vector3d f;
     if (!F(y, &f)) return false;
-    for (int it = 0; it < 60; ++it) {
+    const double f0 = f.norm();
+    for (int it = 0; it < 30; ++it) {
       *its += 1;
       if (f.norm() <= 1e-14 * L) {
         *sol = y;
         return true;
       }
+      if (it >= 8 && f.norm() > 0.1 * f0) return false;
       Eigen::Matrix3d J;
       for (int k = 0; k < 3; ++k) {
         const double h = 1e-6 * (k == 2 ? L : 1.0);
@@ -154,7 +157,7 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
       double t = 1;
       Eigen::Vector3d yt, ft;
       bool better = false;
-      for (int ls = 0; ls < 30; ++ls, t *= 0.5) {
+      for (int ls = 0; ls < 12; ++ls, t *= 0.5) {
         yt = y + t * dy;
         if (F(yt, &ft) && ft.norm() < f.norm()) {
           better = true;
@@ -194,7 +197,7 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     starts.emplace_back(-t * std::sin(psi) + wtot.x() * L1 / L, t * std::cos(psi) + wtot.y() * L1 / L, l0);
   }
   const std::size_t primary = starts.size();
-  for (double t : {0.5, 1.2, 2.0}) {
+  for (double t : {0.6, 1.6}) {
     for (int k = 0; k < 8; ++k) {
       const double d = k * std::numbers::pi / 4;
       starts.emplace_back(-t * std::sin(d), t * std::cos(d), feed0);
@@ -213,7 +216,7 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     Eigen::Vector2d w2;
     two_arc_chain(robot, y, z2, stem_coupling, &q, &R, &w2);
     // Prefer a non-negative feed, then the least total bend.
-    const double cost = (y.z() < -1e-12 ? 1e6 : 0.0) + y.head<2>().squaredNorm() + w2.squaredNorm();
+    const double cost = (y.z() < -1e-12 && !any_feed ? 1e6 : 0.0) + y.head<2>().squaredNorm() + w2.squaredNorm();
     if (cost < best) {
       best = cost;
       const Eigen::Matrix3d M = R.transpose() * R2;  // = Rz(phi)
@@ -349,7 +352,7 @@ class CcProblem {
     return nr_ == 3 || r.tail<3>().norm() <= o_.rotation_tolerance;
   }
   void project(Eigen::VectorXd* z) const {
-    if (!c_.feed) (*z)[2 * n_] = std::max((*z)[2 * n_], 0.0);
+    if (!c_.feed) (*z)[2 * n_] = std::clamp((*z)[2 * n_], 0.0, o_.max_feed / Lw_);
   }
   void accept() {}
 
@@ -423,7 +426,7 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
     const Eigen::Vector3d p2 = c.target.p - c.target.R.col(2) * Lee;
     const detail::TwoArcSolution t = detail::solve_two_arcs(robot, p2, c.target.R, 0.0, nullptr);
     s.iterations = t.iterations;
-    if (t.ok && t.feed >= -1e-12) {
+    if (t.ok && t.feed >= -1e-12 && t.feed <= o.max_feed) {
       detail::finish(robot, c, {t.beta1, t.beta1 + t.beta2}, std::max(t.feed, 0.0), t.base_rotation, &s);
       if (s.position_error <= o.position_tolerance && s.rotation_error <= o.rotation_tolerance) {
         s.status = IkStatus::converged;
@@ -435,7 +438,7 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
   // Damped least squares on the CC FK, from the straight robot.
   detail::CcProblem prob(robot, c, o);
   std::vector<Eigen::Vector2d> a0(n, Eigen::Vector2d::Zero());
-  const double feed0 = std::max(0.0, c.target.p.z() - robot.flexible_length() - Lee);
+  const double feed0 = std::clamp(c.target.p.z() - robot.flexible_length() - Lee, 0.0, o.max_feed);
   Eigen::VectorXd best_z;
   double best_cost = std::numeric_limits<double>::infinity();
   detail::LmEnd best_end = detail::LmEnd::failed;

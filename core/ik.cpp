@@ -70,6 +70,9 @@ bool IkOptions::IsValid(std::string* error) const {
     return bad("max_broyden_iterations = " + std::to_string(max_broyden_iterations) +
                " is invalid: expected >= 0");
   }
+  if (!(max_feed >= 0)) {
+    return bad("max_feed = " + num(max_feed) + " m is invalid: expected a length >= 0 (inf = no bound)");
+  }
   if (!(orientation_weight >= 0) || !std::isfinite(orientation_weight)) {
     return bad("orientation_weight = " + num(orientation_weight) +
                " m/rad is invalid: expected >= 0 (0 = the robot's flexible length)");
@@ -325,6 +328,21 @@ int forward_derivatives(const Robot& robot, const ResolvedConditions& rc, Integr
   }
 }
 
+/// d pose / d [alpha (2n), l, phi] (SI) at the converged FK unknowns x for conditions rc.
+int ift_pose_jacobian(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
+                      const Eigen::VectorXd& x, IkFrame frame, Eigen::MatrixXd* dpose) {
+  Eigen::MatrixXd Jr, Jp;
+  const int passes = forward_derivatives(robot, rc, method, steps, x, frame, &Jr, &Jp);
+  if (passes == 0) return 0;
+  const int n = robot.num_segments(), N = static_cast<int>(x.size()), nq = 2 * n + 2;
+  Eigen::MatrixXd rq = Eigen::MatrixXd::Zero(N, nq), Pq = Eigen::MatrixXd::Zero(6, nq);
+  for (int i = 0; i < n; ++i) rq.block<2, 2>(6 + 2 * i, 2 * i) = -Eigen::Matrix2d::Identity();  // r_q,i
+  rq.rightCols(2) = Jr.rightCols(2);
+  Pq.rightCols(2) = Jp.rightCols(2);
+  *dpose = Pq - Jp.leftCols(N) * Jr.leftCols(N).partialPivLu().solve(rq);
+  return dpose->allFinite() ? passes : 0;
+}
+
 double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
 std::string fmt(const char* f, double a, double b, int c, int d = 0) {
@@ -485,7 +503,9 @@ class TipToBase {
     return (p0 + w.cross(p_frame_)).norm() <= o_.position_tolerance && w.norm() <= o_.rotation_tolerance;
   }
   /// Position of the target frame (for the error estimate of done()).
-  void project(Eigen::VectorXd* z) const { (*z)[2 * n_] = std::max((*z)[2 * n_], 0.0); }
+  void project(Eigen::VectorXd* z) const {
+    (*z)[2 * n_] = std::clamp((*z)[2 * n_], 0.0, o_.max_feed / L_);
+  }
   void accept() {
     cur_ = trial_;
     cur_valid_ = true;
@@ -632,27 +652,17 @@ class Dls {
     error(*at, r);
     ++sum_->jacobian_evaluations;
     const ResolvedConditions rc = conditions_at(z);
-    Eigen::MatrixXd Jr, Jp;
-    const int passes = forward_derivatives(robot_, rc, o_.integrator, o_.steps_per_region, at->x,
-                                           c_.target.frame, &Jr, &Jp);
+    Eigen::MatrixXd D;
+    const int passes = ift_pose_jacobian(robot_, rc, o_.integrator, o_.steps_per_region, at->x,
+                                         c_.target.frame, &D);
     sum_->integrations += passes;
     if (passes == 0) return false;
-    // Implicit function theorem on r(x, q) = 0: dx/dq = -J_x^{-1} r_q.
-    const int N = static_cast<int>(at->x.size());
-    Eigen::MatrixXd rq = Eigen::MatrixXd::Zero(N, nq_), Pq = Eigen::MatrixXd::Zero(6, nq_);
-    for (int i = 0; i < n_; ++i) rq.block<2, 2>(6 + 2 * i, 2 * i) = -Eigen::Matrix2d::Identity();
+    // Columns of the free unknowns, in scaled units.
+    Eigen::MatrixXd dpose(6, nq_);
+    dpose.leftCols(2 * n_) = D.leftCols(2 * n_);
     int k = 2 * n_;
-    if (!c_.feed) {
-      rq.col(k) = Jr.col(N) * Lw_;
-      Pq.col(k) = Jp.col(N) * Lw_;
-      ++k;
-    }
-    if (!c_.base_rotation) {
-      rq.col(k) = Jr.col(N + 1);
-      Pq.col(k) = Jp.col(N + 1);
-    }
-    const Eigen::MatrixXd dx = -Jr.leftCols(N).partialPivLu().solve(rq);
-    const Eigen::MatrixXd dpose = Pq + Jp.leftCols(N) * dx;
+    if (!c_.feed) dpose.col(k++) = D.col(2 * n_) * Lw_;
+    if (!c_.base_rotation) dpose.col(k) = D.col(2 * n_ + 1);
     J->resize(nr_, nq_);
     J->topRows(3) = dpose.topRows(3) / Lw_;
     if (nr_ == 6) {
@@ -666,7 +676,7 @@ class Dls {
     return nr_ == 3 || r.tail<3>().norm() <= o_.rotation_tolerance;
   }
   void project(Eigen::VectorXd* z) const {
-    if (!c_.feed) (*z)[2 * n_] = std::max((*z)[2 * n_], 0.0);
+    if (!c_.feed) (*z)[2 * n_] = std::clamp((*z)[2 * n_], 0.0, o_.max_feed / Lw_);
   }
   void accept() {
     cur_ = trial_;
@@ -777,8 +787,9 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
       break;
     default:
       sum.status = IkStatus::unreachable;
-      sum.message = "unreachable: no actuation" + std::string(c.feed ? "" : " with feed >= 0") +
-                    " reduces the weighted error further; closest pose: " + errs;
+      sum.message = "unreachable: no actuation" +
+                    std::string(c.feed ? "" : std::isfinite(o.max_feed) ? " with 0 <= feed <= max_feed" : " with feed >= 0") +
+                    " reduces the weighted error by 1 % over 10 iterations; closest pose: " + errs;
   }
   return true;
 }
@@ -793,10 +804,9 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
 bool cold_guess(const Robot& robot, const ResolvedConditions& rc, const Eigen::Vector3d& p_n,
                 const Eigen::Matrix3d& R_n, std::vector<Eigen::Vector2d>* mu, double* feed) {
   const double c = robot.region(1).bending / robot.region(0).bending;
-  detail::TwoArcSolution cc = detail::solve_two_arcs(robot, p_n, R_n, 0.0, nullptr);
-  detail::TwoArcSolution vc = detail::solve_two_arcs(robot, p_n, R_n, c, cc.ok ? &cc : nullptr);
-  const bool use_vc = vc.ok && vc.feed >= 0;
-  const detail::TwoArcSolution& t = use_vc ? vc : cc;
+  const detail::TwoArcSolution vc = detail::solve_two_arcs(robot, p_n, R_n, c, nullptr, true);
+  const bool use_vc = vc.ok;
+  const detail::TwoArcSolution t = use_vc ? vc : detail::solve_two_arcs(robot, p_n, R_n, 0.0, nullptr, true);
   if (!t.ok) return false;
   Eigen::Vector2d b[2] = {-robot.region(1).bending / robot.region(1).length * t.beta1,
                           -robot.region(2).bending / robot.region(2).length * t.beta2};
@@ -844,7 +854,7 @@ bool cold_guess(const Robot& robot, const ResolvedConditions& rc, const Eigen::V
   };
   (*mu)[1] = solve_seg(1, b[1]);
   (*mu)[0] = solve_seg(0, b[0] - b[1]);
-  *feed = std::max(t.feed, 0.0);
+  *feed = t.feed;
   return true;
 }
 
@@ -984,6 +994,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     mu0.assign(2, Eigen::Vector2d::Zero());
     feed0 = std::max(0.0, p_n.z() - robot.flexible_length());
   }
+  feed0 = std::clamp(feed0, 0.0, o.max_feed);
   TipToBaseRun cold;
   cold.z = prob.to_z(mu0, feed0);
   if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == detail::LmEnd::converged) {
@@ -997,7 +1008,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   // 3. Continuation: the unloaded target (from the arcs, else from the straight robot
   //    along the geodesic to the target pose), then the loads from 0 to 1.
   sum->continuation = true;
-  int budget = 10 * o.max_iterations;
+  int budget = 3 * o.max_iterations;
   const ResolvedConditions unloaded = scaled_loads(rc, 0.0);
   const bool loaded = has_loads(rc);
   TipToBaseRun c0;
@@ -1008,7 +1019,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == detail::LmEnd::converged;
   }
   if (!ok) {
-    const double l_s = std::max(0.0, p_n.z() - robot.flexible_length());
+    const double l_s = std::clamp(p_n.z() - robot.flexible_length(), 0.0, o.max_feed);
     const Eigen::Vector3d p_s(0, 0, l_s + robot.flexible_length());
     const Eigen::Vector3d w = detail::so3_log(R_n);
     c0.z = prob.to_z(std::vector<Eigen::Vector2d>(2, Eigen::Vector2d::Zero()), l_s);
@@ -1058,9 +1069,12 @@ IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& c, 
   IkConditions cc = c;  // with the target orientation projected onto SO(3)
   if (c.target.orientation) {
     const Eigen::Matrix3d& R = c.target.R;
-    if (!R.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
+    // 1e-4: an FK tip rotation is orthonormal only to the integrator's error (RK4 does
+    // not stay on SO(3); about 1e-6 at 16 steps for large bends). The projection onto
+    // SO(3) (the nearest rotation) is the target.
+    if (!R.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
         R.determinant() < 0) {
-      return invalid("the target rotation is not a rotation matrix (R^T R = I and det R = 1 to 1e-6)");
+      return invalid("the target rotation is not a rotation matrix (R^T R = I and det R = 1 to 1e-4)");
     }
     Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
     cc.target.R = svd.matrixU() * svd.matrixV().transpose();
@@ -1232,6 +1246,53 @@ IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& c, 
     }
   }
   return sol;
+}
+
+bool tip_to_base_residual(const Robot& robot, const IkConditions& c,
+                          const std::vector<Eigen::Vector2d>& mu, double feed, const IkOptions& o,
+                          Eigen::VectorXd* r, Eigen::MatrixXd* J, std::vector<Eigen::Vector2d>* alpha,
+                          double* base_rotation) {
+  if (robot.num_segments() != 2 || mu.size() != 2 || !c.target.orientation || !(feed >= 0)) return false;
+  Conditions fc;
+  fc.actuation = Actuation::configuration({0.0, 0.0}, {0.0, 0.0});
+  fc.loads = c.loads;
+  ResolvedConditions rc;
+  std::string err;
+  if (!resolve_conditions(robot, fc, &rc, &err)) return false;
+  const double Lee = c.target.frame == IkFrame::tip ? robot.end_effector_length() : 0.0;
+  const Eigen::Vector3d p_n = c.target.p - c.target.R.col(2) * Lee;
+  using D = Dual<5>;
+  D m[4], res[5];
+  for (int k = 0; k < 4; ++k) m[k] = D::variable(mu[k / 2][k % 2], k);
+  const D l = D::variable(feed, 4);
+  BackScratch<D> b;
+  if (!shoot_backward<D>(robot, rc, o.integrator, o.steps_per_region, p_n, c.target.R, m, l, res, b)) return false;
+  r->resize(5);
+  if (J) J->resize(5, 5);
+  for (int i = 0; i < 5; ++i) {
+    (*r)[i] = res[i].v;
+    if (J)
+      for (int k = 0; k < 5; ++k) (*J)(i, k) = res[i].d[k];
+  }
+  Eigen::Matrix3d R0;
+  for (int a = 0; a < 3; ++a)
+    for (int q = 0; q < 3; ++q) R0(a, q) = b.y.R(a, q).v;
+  if (base_rotation) *base_rotation = base_angle(R0);
+  if (alpha) {
+    alpha->resize(2);
+    const Eigen::Vector2d U0(b.y.U[0].v, b.y.U[1].v);
+    for (int i = 0; i < 2; ++i) {
+      (*alpha)[i] = Eigen::Vector2d(b.U_ring[i][0].v, b.U_ring[i][1].v) - U0 -
+                    robot.spec().segments[i].rod_total_length * mu[i];
+    }
+  }
+  return r->allFinite();
+}
+
+bool pose_jacobian(const Robot& robot, const FkSolution& fk, IkFrame frame, const FkOptions& o,
+                   Eigen::MatrixXd* dpose_dq) {
+  if (!fk.summary.ok() || fk.x.size() != robot.num_unknowns()) return false;
+  return ift_pose_jacobian(robot, fk.conditions, o.integrator, o.steps_per_region, fk.x, frame, dpose_dq) > 0;
 }
 
 // ---- The paper's test path ------------------------------------------------------------

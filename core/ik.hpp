@@ -135,6 +135,10 @@ struct IkOptions {
   bool continuation = true;
   /// Polish a tip_to_base solution on the forward (FK) model (see the file comment).
   bool refine = false;
+  /// Upper bound on a free feed [m]. The model has none (MODEL.md 1), and with an
+  /// unbounded stem many far targets are reachable by bending a long stem; the paper's
+  /// robot fed 0 to 80 mm. A feed at the bound with the target missed is unreachable.
+  double max_feed = std::numeric_limits<double>::infinity();
   /// Unreachable full-pose targets: the least-squares weight of orientation, as the
   /// length [m] whose position error counts like 1 rad; 0 = the robot's flexible length.
   double orientation_weight = 0;
@@ -229,6 +233,26 @@ class IkWorkspace {
 /// `guess` may be null (cold start from the CC inverse kinematics).
 IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& conditions,
                     const IkGuess* guess, const IkOptions& options);
+
+/// The tip-to-base residual in SI, r = [p(0) [m]; w_xy [rad]], and its forward-mode AD
+/// Jacobian with respect to [mu_1 [1/m] (2), mu_2 [1/m] (2), l [m]] (5 x 5), for the
+/// target, frame and loads of `c` (n = 2, full pose). Also the actuation and base
+/// rotation that the integration implies. J may be null. Returns false on invalid input
+/// or non-finite values. For checks and analysis; solve_ik does not need it.
+bool tip_to_base_residual(const Robot& robot, const IkConditions& c,
+                          const std::vector<Eigen::Vector2d>& mu, double feed,
+                          const IkOptions& options, Eigen::VectorXd* r, Eigen::MatrixXd* J,
+                          std::vector<Eigen::Vector2d>* alpha = nullptr,
+                          double* base_rotation = nullptr);
+
+/// Sensitivity of the target-frame pose to the actuation at a converged FK solution, by
+/// the implicit function theorem on the shooting residual r(x, q) = 0:
+/// d pose / dq = P_q - P_x J_x^{-1} r_q, all terms from one forward-mode AD integration.
+/// Rows [dp [m]; dtheta [rad]] (dtheta the world-frame small rotation), columns
+/// q = [alpha_1..n [rad] (2n), feed l [m], base rotation phi [rad]]. Uses the integrator
+/// and steps of `options`. Returns false if fk is not converged or values are not finite.
+bool pose_jacobian(const Robot& robot, const FkSolution& fk, IkFrame frame, const FkOptions& options,
+                   Eigen::MatrixXd* dpose_dq);
 
 /// Angle of the base-frame tilt residual and of the z rotation of a base frame R0:
 /// w_xy = (-R0_12, R0_02) and phi = atan2(R0_10 - R0_01, R0_00 + R0_11).

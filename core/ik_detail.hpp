@@ -39,10 +39,12 @@ struct TwoArcSolution {
   int iterations = 0;
 };
 /// Newton on the chord equations (core/cc_ik.hpp) from a few deterministic starts (and
-/// from `start` first, if given); the least-bent solution with a non-negative feed wins.
+/// from `start` first, if given); the least-bent solution wins, among those with a
+/// non-negative feed unless `any_feed` (an initial guess whose feed is then clamped: a
+/// loaded pose may lie below the unloaded arcs' reach on the natural branch).
 TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
                               const Eigen::Matrix3d& R2, double stem_coupling,
-                              const TwoArcSolution* start);
+                              const TwoArcSolution* start, bool any_feed = false);
 
 /// Central-axis frames of a TwoArcSolution at `per_region` + 1 evenly spaced stations in
 /// each region (stem, segment 1, segment 2; a station at a region's end is repeated as
@@ -101,6 +103,12 @@ struct LmSettings {
   /// Evaluate trial points with residual and Jacobian at once (AD: an accepted step then
   /// needs no separate Jacobian pass).
   bool trial_with_jacobian = false;
+  /// Stall test: if |r| fell by less than the fraction stall_decrease * stall_window
+  /// over the last stall_window iterations, the iteration ends as stationary (a non-zero
+  /// minimum approached slowly, e.g. an unreachable target that bends the robot ever
+  /// further: at that rate the tolerance would take thousands of iterations).
+  double stall_decrease = 1e-3;
+  int stall_window = 10;
 };
 
 enum class LmEnd { converged, stationary, max_iterations, failed };
@@ -141,7 +149,7 @@ LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eige
   }
   const int N = static_cast<int>(z->size());
   double lambda = -1, nu = 2;
-  int slow = 0;
+  std::vector<double> history;  // |r| at the start of every iteration
   Eigen::VectorXd rt, zt, dz;
   Eigen::MatrixXd Jt;
   while (true) {
@@ -151,6 +159,12 @@ LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eige
       ++st->jacobians;
       if (!prob.jacobian(*z, r, J) || !J->allFinite()) return LmEnd::failed;
       have_j = true;
+    }
+    history.push_back(r->norm());
+    const std::size_t W = static_cast<std::size_t>(std::max(s.stall_window, 1));
+    if (!s.plain_newton && history.size() > W &&
+        history.back() > (1.0 - s.stall_decrease * W) * history[history.size() - 1 - W]) {
+      return LmEnd::stationary;
     }
     ++st->iterations;
     const Eigen::MatrixXd JtJ = J->transpose() * *J;
@@ -205,9 +219,6 @@ LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eige
       have_j = s.trial_with_jacobian;
       lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
       nu = 2;
-      // A non-zero minimum: accepted steps that no longer reduce the cost measurably.
-      slow = (f0 - ft < 1e-10 * f0) ? slow + 1 : 0;
-      if (slow >= 3) return prob.done(*r) ? LmEnd::converged : LmEnd::stationary;
     } else {
       lambda *= nu;
       nu *= 2;

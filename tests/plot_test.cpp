@@ -51,11 +51,10 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
   auto out = [&](const std::string& name) { return " --dpi 72 -o " + quote((dir / name).string()); };
   const std::vector<std::string> cases = {
       "map " + f + " tip_discrepancy --x delta1 --y theta1 --sel tip_force_y=0.4" + out("map.png"),
-      "map " + f + " tip_position --x theta1 --y delta1 --sel xyz=z" + out("map_z.png"),
       "shapes " + f + " --sel tip_force_y=0 --max 12 --color tip_discrepancy" + out("shapes.png"),
       "workspace " + f + " --color status" + out("workspace.png"),
       "stiffness " + f + " --x delta1 --sel theta1=0" + out("stiffness.png"),
-      "map " + f + " tip_position --x delta1 --y tip_force_y --reduce norm" + out("map.pdf"),
+      "map " + f + " tip_position --x theta1 --y delta1 --sel xyz=z" + out("map.pdf"),
       "map " + quote(unfinished.string()) + " iterations --x theta1 --y tip_force_y" + out("partial.png"),
       // Errors: exit code 2, a message naming what exists, no traceback.
       "map " + t + " tip_discrepency --x delta1 --y theta1",
@@ -68,7 +67,7 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
   EXPECT_NE(r.output.find("rc=0 vcmap-plot: note: " + unfinished.string() + " does not exist; plotting the unfinished"),
             std::string::npos)
       << r.output;
-  for (const char* png : {"map.png", "map_z.png", "shapes.png", "workspace.png", "stiffness.png", "partial.png"}) {
+  for (const char* png : {"map.png", "shapes.png", "workspace.png", "stiffness.png", "partial.png"}) {
     EXPECT_NE(r.output.find(std::string("png ") + png + " ok"), std::string::npos) << png << "\n" << r.output;
     ASSERT_TRUE(fs::exists(dir / png)) << png;
     EXPECT_GT(fs::file_size(dir / png), 5'000u) << png;

@@ -1,0 +1,215 @@
+// The parallel grid engine: evaluates a Study row by row.
+//
+// * The last axis is the row. The points of a row are solved in order, each warm-started
+//   from the previous point's solution (FkSolution::as_guess(): x, Jacobian, residual and
+//   conditions). The first point of a row, and the point after a failure, start cold
+//   (straight robot); a cold solve that fails is retried by continuation, ramping the
+//   actuation and the loads from the straight state.
+// * Rows are independent and run in parallel with oneTBB (default) or OpenMP. A row's
+//   results depend only on its inputs, so outputs are identical to the bit whatever the
+//   thread count and backend.
+// * Finished rows stream through a bounded queue to the calling thread, which hands them
+//   to a sink (the HDF5 writer) in completion order; memory is bounded by the queue, not
+//   by the grid.
+// * A point that does not converge is a status (NaN outputs), never an exception.
+//
+// Usage:
+//   const Engine engine(load_study_file("study.yaml"));
+//   engine.run(rows, EngineOptions{}, [&](const RowResult& r) { writer.write(r); });
+//
+// The engine never prints; progress goes through a callback on the calling thread.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/fk.hpp"
+#include "core/robot.hpp"
+#include "grids/study.hpp"
+
+namespace vcmap::grid {
+
+/// Parallel backend.
+enum class Backend { tbb, openmp };
+const char* to_string(Backend b);
+/// "tbb" or "openmp"; nullopt otherwise.
+std::optional<Backend> parse_backend(std::string_view text);
+
+/// Element type of an output variable.
+enum class ValueType { f64, u8, i32 };
+
+/// Fill value of points that were not computed or did not converge: NaN for f64, 255 for
+/// u8, -2147483647 for i32 (the netCDF default fills).
+double fill_value(ValueType t);
+
+/// A per-point (trailing) dimension of output variables: xyz, body_axis, ring, sample, rod.
+/// Exactly one of labels (string coordinate) or coords (float coordinate) is non-empty.
+struct TrailingDimension {
+  std::string name;
+  std::size_t size = 0;
+  std::vector<std::string> labels;
+  std::vector<double> coords;
+  std::string units;      ///< of coords
+  std::string long_name;
+};
+
+/// One output variable of shape [axes..., trailing...].
+struct OutputVariable {
+  std::string name;
+  ValueType type = ValueType::f64;
+  std::vector<std::string> trailing;  ///< names of TrailingDimensions
+  std::string units;                  ///< UDUNITS ("1" for dimensionless)
+  std::string long_name;
+  std::size_t values_per_point = 1;   ///< product of the trailing sizes
+  std::vector<std::uint8_t> flag_values;  ///< status: CF flag_values
+  std::string flag_meanings;              ///< status: CF flag_meanings
+};
+
+/// The variables a study produces, in storage order.
+struct OutputLayout {
+  std::vector<TrailingDimension> trailing;
+  std::vector<OutputVariable> variables;
+  /// Index of `name` in variables, or -1.
+  int index(std::string_view name) const;
+  /// Bytes of all variables for one grid point.
+  std::size_t bytes_per_point() const;
+};
+
+/// The output variables of `study` (names: status, iterations, integrations, residual,
+/// tip_position, tip_rotation, ring_position, ring_rotation, shape, rod_displacement,
+/// cc_tip_position, cc_tip_rotation, cc_shape, tip_discrepancy, tip_angle_discrepancy,
+/// shape_discrepancy, assumption3_error, and one per zipped parameter after the first).
+OutputLayout output_layout(const Study& study);
+
+/// Uncompressed size of a study's output: every variable over every point, the axis and
+/// trailing coordinates and the done mask [bytes].
+std::size_t expected_output_bytes(const Study& study, const OutputLayout& layout);
+
+/// The results of one row: a column per layout variable of row_length x values_per_point
+/// values, point-major (point j occupies [j*vpp, (j+1)*vpp)).
+struct RowResult {
+  struct Column {
+    ValueType type = ValueType::f64;
+    std::vector<double> f64;
+    std::vector<std::uint8_t> u8;
+    std::vector<std::int32_t> i32;
+  };
+  std::size_t row = 0;                     ///< flat C-order index over the leading axes
+  std::vector<Column> columns;             ///< in OutputLayout::variables order
+  std::array<std::size_t, 4> status_counts{};  ///< points by SolveStatus value
+  /// Sizes the columns for `layout` and fills them with fill values.
+  void reset(const OutputLayout& layout, std::size_t row_length);
+};
+
+struct EngineOptions {
+  Backend backend = Backend::tbb;
+  int threads = 0;             ///< worker threads; 0 = hardware concurrency
+  std::size_t queue_rows = 0;  ///< capacity of the row queue; 0 = 2 x threads + 2
+};
+
+/// Reported to the progress callback (on the calling thread) after each row and about
+/// every 200 ms while waiting.
+struct Progress {
+  std::size_t rows_done = 0, rows_total = 0;      ///< of this run
+  std::size_t points_done = 0, points_total = 0;  ///< of this run
+  std::array<std::size_t, 4> status_counts{};     ///< points of this run by status
+  double elapsed = 0;                             ///< [s] since run() started
+};
+
+struct RunSummary {
+  std::size_t rows_done = 0, points_done = 0;
+  std::array<std::size_t, 4> status_counts{};  ///< points by SolveStatus value
+  double wall_seconds = 0;
+  bool interrupted = false;  ///< the stop flag ended the run before every row was done
+  int threads = 0;
+  Backend backend = Backend::tbb;
+  std::size_t queue_high_water = 0;  ///< most rows that waited for the sink at once
+  double points_per_second() const { return wall_seconds > 0 ? points_done / wall_seconds : 0; }
+};
+
+/// Called on the calling thread for each finished row, in completion order. May throw:
+/// the run then stops (rows in flight are discarded) and run() rethrows.
+using RowSink = std::function<void(const RowResult&)>;
+using ProgressFn = std::function<void(const Progress&)>;
+
+/// Evaluates a study. Immutable after construction; run() may be called repeatedly.
+class Engine {
+ public:
+  /// Prepares the study: output layout, and the robots of every distinct design
+  /// combination when there are at most kMaxCachedDesigns of them (else they are built
+  /// per row on the worker). Throws InputError only for a study that could not have
+  /// come from the loader (e.g. no axes).
+  explicit Engine(Study study);
+  ~Engine();
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  static constexpr std::size_t kMaxCachedDesigns = 4096;
+
+  const Study& study() const { return study_; }
+  const OutputLayout& layout() const { return layout_; }
+
+  /// Distinct robots the design axes give (1 without design axes).
+  std::size_t design_count() const { return design_count_; }
+  /// Design combinations whose robot is invalid (e.g. overlapping rods): their points
+  /// get status invalid_input. Counted only when the designs are cached.
+  std::size_t invalid_designs() const { return invalid_designs_; }
+  /// The first such robot's validation message ("" if none).
+  const std::string& first_design_error() const { return first_design_error_; }
+
+  /// Computes `rows` (indices < study().row_count(), any order) in parallel and hands
+  /// each to `sink` on the calling thread. When `stop` becomes true, no new row is
+  /// started; rows in flight are finished and delivered, and the summary says
+  /// interrupted.
+  RunSummary run(const std::vector<std::size_t>& rows, const EngineOptions& options,
+                 const RowSink& sink, const ProgressFn& progress = {},
+                 const std::atomic<bool>* stop = nullptr) const;
+
+  /// Every row, 0 .. row_count() - 1.
+  RunSummary run_all(const EngineOptions& options, const RowSink& sink,
+                     const ProgressFn& progress = {},
+                     const std::atomic<bool>* stop = nullptr) const;
+
+  /// Computes one row on the calling thread (tests and benchmarks).
+  void compute_row(std::size_t row, RowResult* out) const;
+
+  /// The robot and conditions of grid point `flat` (C order over all axes), as the
+  /// engine would solve them. Returns false with a message for an invalid design.
+  bool point_conditions(std::size_t flat, RobotSpec* robot, Conditions* conditions,
+                        std::string* error) const;
+
+  struct Worker;  ///< per-thread workspace (defined in engine.cpp)
+
+ private:
+  void solve_row(std::size_t row, Worker& w, RowResult* out) const;
+  std::size_t design_index(const std::vector<std::size_t>& idx) const;
+  RobotSpec design_spec(const std::vector<std::size_t>& idx) const;
+  void apply_conditions(const Robot& robot, const std::vector<std::size_t>& idx,
+                        Conditions* c) const;
+
+  Study study_;
+  OutputLayout layout_;
+  Robot base_robot_;
+  std::vector<int> design_axes_;  ///< axes with a design parameter, outermost first
+  std::size_t design_count_ = 1;
+  std::vector<std::optional<Robot>> designs_;  ///< cached robots (empty if not cached)
+  std::vector<std::string> design_errors_;
+  std::size_t invalid_designs_ = 0;
+  std::string first_design_error_;
+  FkOutputs fk_outputs_;
+  std::vector<double> samples_;  ///< normalised arc lengths of the recorded shape
+  struct Columns;                ///< indices of the layout variables
+  std::unique_ptr<Columns> cols_;
+  struct LoadPlan;
+  std::vector<LoadPlan> load_plans_;  ///< loads set by magnitude/polar/azimuth
+};
+
+}  // namespace vcmap::grid

@@ -1,0 +1,896 @@
+#include "grids/study.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "core/config.hpp"
+#include "vcmap/default_study.hpp"
+#include "vcmap/embedded.hpp"
+
+namespace vcmap::grid {
+
+namespace fs = std::filesystem;
+
+bool is_design(Target t) {
+  switch (t) {
+    case Target::segment_length:
+    case Target::rod_total_length:
+    case Target::rod_diameter:
+    case Target::pitch_radius:
+    case Target::youngs_modulus:
+    case Target::poisson_ratio:
+    case Target::stem_stiffness:
+    case Target::stem_stiffness_rel_rod:
+    case Target::end_effector_length:
+      return true;
+    default:
+      return false;
+  }
+}
+
+int OutputSelection::recorded_samples() const {
+  if (shape_samples > 0) return shape_samples;
+  return discrepancy ? discrepancy_samples : 0;
+}
+
+std::size_t Study::row_length() const { return axes.empty() ? 0 : axes.back().size(); }
+
+std::size_t Study::row_count() const {
+  std::size_t n = 1;
+  for (std::size_t a = 0; a + 1 < axes.size(); ++a) n *= axes[a].size();
+  return n;
+}
+
+std::size_t Study::point_count() const { return row_count() * row_length(); }
+
+bool Study::has_design_axes() const {
+  for (const GridAxis& a : axes)
+    for (const Parameter& p : a.params)
+      if (is_design(p.target)) return true;
+  return false;
+}
+
+bool Study::rod_actuation() const {
+  return conditions.actuation.kind == Actuation::Kind::rod_displacements;
+}
+
+std::string udunits(Dimension dim) {
+  switch (dim) {
+    case Dimension::length: return "m";
+    case Dimension::angle: return "rad";
+    case Dimension::force: return "N";
+    case Dimension::moment: return "N m";
+    case Dimension::mass: return "kg";
+    case Dimension::pressure: return "Pa";
+    case Dimension::bending_stiffness: return "N m2";
+    case Dimension::force_per_length: return "N m-1";
+    case Dimension::moment_per_length: return "N";
+    case Dimension::dimensionless: return "1";
+  }
+  return "1";
+}
+
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+std::string join(const std::vector<std::string>& items, const char* sep = ", ") {
+  std::string out;
+  for (const std::string& s : items) out += (out.empty() ? "" : sep) + s;
+  return out;
+}
+
+/// "value" as written in the file (scalar text) or, for a generated value, its SI number.
+std::string written(const YamlNode& n) { return n.is_scalar() ? n.raw().Scalar() : std::string(); }
+
+// ---- Parameter names -----------------------------------------------------------------
+
+/// Parses "<prefix><digits>" and returns the 1-based number; nullopt if it does not match.
+std::optional<int> indexed(std::string_view name, std::string_view prefix) {
+  if (name.size() <= prefix.size() || name.substr(0, prefix.size()) != prefix) return std::nullopt;
+  const std::string_view digits = name.substr(prefix.size());
+  int v = 0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+  if (ec != std::errc() || end != digits.data() + digits.size() || digits.front() == '0') {
+    return std::nullopt;
+  }
+  return v;
+}
+
+struct LoadName {
+  const char* base;
+  LoadKind kind;
+  Dimension dim;
+  const char* noun;
+};
+
+constexpr LoadName kLoads[] = {
+    {"tip_force", LoadKind::tip_force, Dimension::force, "tip force"},
+    {"tip_moment", LoadKind::tip_moment, Dimension::moment, "tip moment"},
+    {"distributed_force", LoadKind::distributed_force, Dimension::force_per_length,
+     "distributed force per length"},
+    {"distributed_moment", LoadKind::distributed_moment, Dimension::moment_per_length,
+     "distributed moment per length"},
+};
+
+/// Fills the load part of `p` from suffix ("", "_x", "_y", "_z", "_polar", "_azimuth").
+bool set_load_suffix(std::string_view suffix, Parameter* p, const std::string& noun) {
+  if (suffix.empty()) {
+    p->target = Target::load_magnitude;
+    p->long_name = noun + " magnitude";
+    return true;
+  }
+  if (suffix == "_x" || suffix == "_y" || suffix == "_z") {
+    p->target = Target::load_component;
+    p->component = suffix[1] - 'x';
+    p->long_name = noun + ", " + std::string(1, suffix[1]) + "_w component";
+    return true;
+  }
+  if (suffix == "_polar") {
+    p->target = Target::load_polar;
+    p->dim = Dimension::angle;
+    p->long_name = noun + " direction: angle from +z_w";
+    return true;
+  }
+  if (suffix == "_azimuth") {
+    p->target = Target::load_azimuth;
+    p->dim = Dimension::angle;
+    p->long_name = noun + " direction: azimuth about z_w from +x_w";
+    return true;
+  }
+  return false;
+}
+
+/// Resolves a parameter name for `robot`; returns an error message instead when the name
+/// is unknown or its segment/ring/rod does not exist.
+std::optional<Parameter> resolve_parameter(const std::string& given, const RobotSpec& robot,
+                                           std::string* error) {
+  const int n = static_cast<int>(robot.segments.size());
+  Parameter p;
+  std::string name = given;
+  // Aliases (the paper's symbols).
+  if (name == "K_C") name = "stem_stiffness";
+  if (name == "L_ee") name = "end_effector_length";
+  if (name == "L_all") name = "rod_total_length";
+  if (name == "gravity") name = "distributed_force";
+  if (auto i = indexed(name, "L_all")) name = "rod_total_length" + std::to_string(*i);
+  else if (auto j = indexed(name, "L")) name = "length" + std::to_string(*j);
+  p.name = name;
+
+  auto segment_ok = [&](int i, const char* what) {
+    if (i >= 1 && i <= n) return true;
+    *error = std::string(what) + " " + std::to_string(i) + " does not exist: the robot has " +
+             std::to_string(n) + " segment(s), numbered 1 to " + std::to_string(n);
+    return false;
+  };
+  auto seg = [](int i) { return " of segment " + std::to_string(i); };
+
+  if (auto i = indexed(name, "theta")) {
+    if (!segment_ok(*i, "segment")) return std::nullopt;
+    p.target = Target::theta, p.segment = *i - 1, p.dim = Dimension::angle;
+    p.long_name = "bending angle" + seg(*i);
+  } else if (auto i2 = indexed(name, "delta")) {
+    if (!segment_ok(*i2, "segment")) return std::nullopt;
+    p.target = Target::delta, p.segment = *i2 - 1, p.dim = Dimension::angle;
+    p.long_name = "bending direction" + seg(*i2);
+  } else if (name.size() > 1 && name[0] == 'q' && name.find('_') != std::string::npos) {
+    const std::size_t us = name.find('_');
+    const auto i = indexed(name.substr(0, us), "q");
+    const auto j = indexed("r" + name.substr(us + 1), "r");
+    if (!i || !j) {
+      *error = "'" + given + "' is not a rod displacement name: expected q<segment>_<rod>, e.g. q1_2";
+      return std::nullopt;
+    }
+    if (!segment_ok(*i, "segment")) return std::nullopt;
+    const int m = static_cast<int>(robot.segments[*i - 1].rods.size());
+    if (*j < 1 || *j > m) {
+      *error = "rod " + std::to_string(*j) + " of segment " + std::to_string(*i) +
+               " does not exist: the segment has " + std::to_string(m) + " rods, numbered 1 to " +
+               std::to_string(m);
+      return std::nullopt;
+    }
+    p.target = Target::rod_displacement, p.segment = *i - 1, p.rod = *j - 1;
+    p.dim = Dimension::length;
+    p.long_name = "displacement of rod " + std::to_string(*j) + seg(*i) + " (negative = pulled)";
+  } else if (name == "feed") {
+    p.target = Target::feed, p.dim = Dimension::length, p.long_name = "stem feed length";
+  } else if (name == "base_rotation") {
+    p.target = Target::base_rotation, p.dim = Dimension::angle;
+    p.long_name = "base rotation about z_w";
+  } else if (name.rfind("length", 0) == 0 && indexed(name, "length")) {
+    const int i = *indexed(name, "length");
+    if (!segment_ok(i, "segment")) return std::nullopt;
+    p.target = Target::segment_length, p.segment = i - 1, p.dim = Dimension::length;
+    p.long_name = "length" + seg(i);
+  } else if (name == "rod_total_length" || indexed(name, "rod_total_length")) {
+    p.target = Target::rod_total_length, p.dim = Dimension::length;
+    if (name == "rod_total_length") {
+      p.long_name = "rod total length L_all of segment 1 (other segments keep their offsets)";
+    } else {
+      const int i = *indexed(name, "rod_total_length");
+      if (!segment_ok(i, "segment")) return std::nullopt;
+      p.segment = i - 1;
+      p.long_name = "rod total length L_all" + seg(i);
+    }
+  } else if (name == "rod_diameter" || indexed(name, "rod_diameter")) {
+    p.target = Target::rod_diameter, p.dim = Dimension::length;
+    p.long_name = "rod diameter";
+    if (auto i = indexed(name, "rod_diameter")) {
+      if (!segment_ok(*i, "segment")) return std::nullopt;
+      p.segment = *i - 1, p.long_name += seg(*i);
+    }
+  } else if (name == "pitch_radius" || indexed(name, "pitch_radius")) {
+    p.target = Target::pitch_radius, p.dim = Dimension::length;
+    p.long_name = "pitch radius of the rods";
+    if (auto i = indexed(name, "pitch_radius")) {
+      if (!segment_ok(*i, "segment")) return std::nullopt;
+      p.segment = *i - 1, p.long_name += seg(*i);
+    }
+  } else if (name == "E" || indexed(name, "E")) {
+    p.target = Target::youngs_modulus, p.dim = Dimension::pressure;
+    p.long_name = "Young's modulus of the rods";
+    if (auto i = indexed(name, "E")) {
+      if (!segment_ok(*i, "segment")) return std::nullopt;
+      p.segment = *i - 1, p.long_name += seg(*i);
+    }
+  } else if (name == "nu" || indexed(name, "nu")) {
+    p.target = Target::poisson_ratio, p.dim = Dimension::dimensionless;
+    p.long_name = "Poisson ratio of the rods";
+    if (auto i = indexed(name, "nu")) {
+      if (!segment_ok(*i, "segment")) return std::nullopt;
+      p.segment = *i - 1, p.long_name += seg(*i);
+    }
+  } else if (name == "stem_stiffness") {
+    p.target = Target::stem_stiffness, p.dim = Dimension::bending_stiffness;
+    p.long_name = "stem bending stiffness K_C";
+  } else if (name == "stem_stiffness_rel_rod") {
+    p.target = Target::stem_stiffness_rel_rod, p.dim = Dimension::dimensionless;
+    p.long_name = "stem bending stiffness K_C over EI of one rod of segment 1";
+  } else if (name == "end_effector_length") {
+    p.target = Target::end_effector_length, p.dim = Dimension::length;
+    p.long_name = "end-effector length L_ee";
+  } else {
+    // Loads: tip/distributed by base name, ring loads as ring<i>_force / ring<i>_moment.
+    for (const LoadName& l : kLoads) {
+      const std::string base = l.base;
+      if (name.rfind(base, 0) != 0) continue;
+      p.load = l.kind, p.dim = l.dim;
+      if (set_load_suffix(std::string_view(name).substr(base.size()), &p, l.noun)) {
+        if (p.target == Target::load_magnitude && l.kind == LoadKind::distributed_force) {
+          p.long_name += " (weight per length along +y_w by default)";
+        }
+        return p;
+      }
+    }
+    if (name.rfind("ring", 0) == 0) {
+      const std::size_t us = name.find('_');
+      const auto i = us == std::string::npos ? std::nullopt : indexed(name.substr(0, us), "ring");
+      if (i) {
+        const std::string rest = name.substr(us + 1);
+        for (const auto& [kind_name, kind, dim] :
+             {std::tuple{"force", LoadKind::ring_force, Dimension::force},
+              std::tuple{"moment", LoadKind::ring_moment, Dimension::moment}}) {
+          const std::string k = kind_name;
+          if (rest.rfind(k, 0) != 0) continue;
+          p.load = kind, p.dim = dim, p.segment = *i - 1;
+          const std::string noun = k + " on ring " + std::to_string(*i);
+          if (set_load_suffix(std::string_view(rest).substr(k.size()), &p, noun)) {
+            if (!segment_ok(*i, "ring")) return std::nullopt;
+            return p;
+          }
+        }
+      }
+    }
+    *error = "unknown parameter";
+    return std::nullopt;
+  }
+  return p;
+}
+
+// ---- Reading helpers -----------------------------------------------------------------
+
+Eigen::Vector3d read_vec3(const YamlNode& n, Dimension dim) {
+  const std::vector<double> v = n.as_quantity_list(dim);
+  if (v.size() != 3) {
+    n.fail("expected 3 components [x, y, z] (world frame), got " + std::to_string(v.size()));
+  }
+  return {v[0], v[1], v[2]};
+}
+
+std::vector<Eigen::Vector3d> read_vec3_list(const YamlNode& n, Dimension dim, int count,
+                                            const char* what) {
+  n.expect_list();
+  if (static_cast<int>(n.size()) != count) {
+    n.fail("expected one [x, y, z] " + std::string(what) + " per ring (" + std::to_string(count) +
+           "), got " + std::to_string(n.size()));
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (const YamlNode& it : n.items()) out.push_back(read_vec3(it, dim));
+  return out;
+}
+
+std::vector<double> read_per_segment(const YamlNode& n, Dimension dim, int segments) {
+  const std::vector<double> v = n.as_quantity_list(dim);
+  if (static_cast<int>(v.size()) != segments) {
+    n.fail("expected one value per segment (" + std::to_string(segments) + "), got " +
+           std::to_string(v.size()));
+  }
+  return v;
+}
+
+/// Values of an axis entry: exactly one of `values`, `linspace`, `logspace`.
+std::vector<double> read_axis_values(const YamlNode& entry, Dimension dim) {
+  entry.exclusive_keys({"values", "linspace", "logspace"}, true);
+  constexpr int kMaxCount = 100'000'000;
+  if (const auto v = entry.find("values")) {
+    return v->as_quantity_list(dim);
+  }
+  const bool lin = entry.has("linspace");
+  const YamlNode spec = entry.at(lin ? "linspace" : "logspace");
+  const char* key = lin ? "linspace" : "logspace";
+  // Note: YamlNode handles must not be assigned (yaml-cpp's Node::operator= writes
+  // through to the document), so each part is initialised once.
+  if (spec.is_list()) {
+    if (spec.size() != 3) {
+      spec.fail("expected [start, stop, count], e.g. [0deg, 90deg, 31], got " +
+                std::to_string(spec.size()) + " item(s)");
+    }
+  } else if (spec.is_map()) {
+    spec.check_keys({"start", "stop", "count"});
+  } else {
+    spec.fail(std::string("expected [start, stop, count] or {start, stop, count}, got ") +
+              spec.kind());
+  }
+  const auto part = [&](std::size_t k, const char* name) {
+    return spec.is_list() ? spec.item(k) : spec.at(name);
+  };
+  const YamlNode start_n = part(0, "start");
+  const YamlNode stop_n = part(1, "stop");
+  const YamlNode count_n = part(2, "count");
+  const double a = start_n.as_quantity(dim);
+  const double b = stop_n.as_quantity(dim);
+  const int count = count_n.as_int(1, kMaxCount);
+  if (!lin && (!(a * b > 0))) {
+    spec.fail(std::string(key) + " [" + written(start_n) + ", " + written(stop_n) +
+              "] is invalid: expected start and stop non-zero and of the same sign "
+              "(geometric spacing)");
+  }
+  std::vector<double> out(count);
+  for (int k = 0; k < count; ++k) {
+    const double t = count == 1 ? 0.0 : static_cast<double>(k) / (count - 1);
+    out[k] = lin ? a + (b - a) * t : a * std::pow(b / a, t);
+  }
+  if (count > 1) out.back() = b;  // exact end point
+  return out;
+}
+
+/// Checks that the SI values of `p` are in its domain; throws at `node` naming the value.
+void check_domain(const Parameter& p, const std::vector<double>& values, const YamlNode& node) {
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    const double v = values[k];
+    std::string expected;
+    bool ok = std::isfinite(v);
+    switch (p.target) {
+      case Target::feed:
+        ok = ok && v >= 0, expected = "a feed length >= 0 [m]";
+        break;
+      case Target::segment_length:
+      case Target::rod_total_length:
+      case Target::rod_diameter:
+      case Target::pitch_radius:
+        ok = ok && v > 0, expected = "a length > 0 [m]";
+        break;
+      case Target::youngs_modulus:
+        ok = ok && v > 0, expected = "a modulus > 0 [Pa]";
+        break;
+      case Target::poisson_ratio:
+        ok = ok && v > -1 && v < 0.5, expected = "a Poisson ratio in (-1, 0.5)";
+        break;
+      case Target::stem_stiffness:
+        ok = ok && v >= 0, expected = "a bending stiffness >= 0 [N*m^2]";
+        break;
+      case Target::stem_stiffness_rel_rod:
+        ok = ok && v >= 0, expected = "a multiple >= 0 of the EI of one rod";
+        break;
+      case Target::end_effector_length:
+        ok = ok && v >= 0, expected = "a length >= 0 [m]";
+        break;
+      default:
+        expected = "a finite value";
+        break;
+    }
+    if (!ok) {
+      node.fail("value " + std::to_string(k + 1) + " of " + p.name + " = " + fmt(v) + " " +
+                si_unit(p.dim) + " is invalid: expected " + expected);
+    }
+  }
+}
+
+/// Output names that an axis must not take (they are variables or trailing dims).
+const std::set<std::string>& reserved_names() {
+  static const std::set<std::string> names = {
+      "status", "iterations", "integrations", "residual", "tip_position", "tip_rotation",
+      "ring_position", "ring_rotation", "shape", "cc_shape", "rod_displacement",
+      "cc_tip_position", "cc_tip_rotation", "tip_discrepancy", "tip_angle_discrepancy",
+      "shape_discrepancy", "assumption3_error", "compliance", "stiffness_x", "stiffness_y",
+      "stiffness_z", "done", "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist"};
+  return names;
+}
+
+Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot) {
+  const YamlNode pn = entry.at("param");
+  const std::string given = pn.as_string();
+  std::string err;
+  std::optional<Parameter> p = resolve_parameter(given, robot, &err);
+  if (!p) {
+    if (err == "unknown parameter") {
+      const std::vector<std::string> names = parameter_names(robot);
+      std::string msg = "unknown parameter '" + given + "': expected one of " + join(names);
+      if (const auto guess = closest_match(given, names)) msg += " (did you mean '" + *guess + "'?)";
+      pn.fail(msg);
+    }
+    pn.fail("'" + given + "': " + err);
+  }
+  p->units = udunits(p->dim);
+  p->line = pn.line();
+  return *p;
+}
+
+/// Reads one axis entry (not a zip): param, values and the optional direction.
+void read_member(const YamlNode& entry, const RobotSpec& robot, bool allow_name,
+                 const Conditions& fixed, Parameter* p, std::vector<double>* values) {
+  entry.expect_map();
+  if (allow_name) {
+    entry.check_keys({"param", "values", "linspace", "logspace", "direction", "name"});
+  } else {
+    entry.check_keys({"param", "values", "linspace", "logspace", "direction"});
+  }
+  *p = read_parameter(entry, robot);
+  if (const auto dir = entry.find("direction")) {
+    if (p->target != Target::load_magnitude) {
+      dir->fail("'direction' applies only to a load magnitude (e.g. tip_force), not to " + p->name);
+    }
+    const Eigen::Vector3d d = read_vec3(*dir, Dimension::dimensionless);
+    if (!(d.norm() > 0)) dir->fail("expected a non-zero direction vector [x, y, z]");
+    p->direction = d.normalized();
+  } else if (p->target == Target::load_magnitude) {
+    // Default: along the fixed load if it is non-zero, else +y_w (gravity).
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    const Loads& L = fixed.loads;
+    switch (p->load) {
+      case LoadKind::tip_force: v = L.tip_force; break;
+      case LoadKind::tip_moment: v = L.tip_moment; break;
+      case LoadKind::distributed_force: v = L.distributed_force; break;
+      case LoadKind::distributed_moment: v = L.distributed_moment; break;
+      case LoadKind::ring_force:
+        if (!L.ring_force.empty()) v = L.ring_force[p->segment];
+        break;
+      case LoadKind::ring_moment:
+        if (!L.ring_moment.empty()) v = L.ring_moment[p->segment];
+        break;
+    }
+    p->direction = v.norm() > 0 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d::UnitY();
+  }
+  *values = read_axis_values(entry, p->dim);
+  const YamlNode vnode = entry.find("values") ? entry.at("values")
+                         : entry.find("linspace") ? entry.at("linspace")
+                                                  : entry.at("logspace");
+  check_domain(*p, *values, vnode);
+}
+
+std::string read_text_file(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    throw InputError(path + ": cannot open the study file: no such file (looked for " +
+                     fs::absolute(path, ec).string() + ")");
+  }
+  if (fs::is_directory(path, ec)) {
+    throw InputError(path + ": cannot open the study file: it is a directory, expected a YAML file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the study file for reading (permissions?)");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": error while reading the study file");
+  return text.str();
+}
+
+void read_solver(const YamlNode& s, Study* study) {
+  s.expect_map();
+  s.check_keys({"integrator", "steps_per_region", "jacobian", "jacobian_steps_per_region",
+                "tolerance", "max_iterations", "broyden", "max_broyden_iterations",
+                "plain_newton", "fd_step", "continuation", "warm_start"});
+  FkOptions& o = study->solver;
+  if (const auto n = s.find("integrator")) {
+    o.integrator = n->as_choice({"rk4", "euler"}) == "rk4" ? Integrator::rk4 : Integrator::euler;
+  }
+  o.steps_per_region = s.integer_or("steps_per_region", o.steps_per_region, 1, 10'000'000);
+  if (const auto n = s.find("jacobian")) {
+    const std::string j = n->as_choice({"ad", "fd", "cd"});
+    o.jacobian = j == "ad"   ? JacobianMethod::automatic
+                 : j == "fd" ? JacobianMethod::forward_difference
+                             : JacobianMethod::central_difference;
+  }
+  o.jacobian_steps_per_region =
+      s.integer_or("jacobian_steps_per_region", o.jacobian_steps_per_region, 0, 10'000'000);
+  if (const auto n = s.find("tolerance")) {
+    o.tolerance = n->as_quantity(Dimension::dimensionless);
+    if (!(o.tolerance > 0)) {
+      n->fail("tolerance = " + written(*n) + " is invalid: expected a number > 0 (e.g. 1e-8)");
+    }
+  }
+  o.max_iterations = s.integer_or("max_iterations", o.max_iterations, 1, 100000);
+  o.broyden = s.boolean_or("broyden", o.broyden);
+  o.max_broyden_iterations = s.integer_or("max_broyden_iterations", o.max_broyden_iterations, 0, 100000);
+  o.plain_newton = s.boolean_or("plain_newton", o.plain_newton);
+  if (const auto n = s.find("fd_step")) {
+    o.fd_step = n->as_quantity(Dimension::dimensionless);
+    if (!(o.fd_step > 0 && o.fd_step < 1)) {
+      n->fail("fd_step = " + written(*n) + " is invalid: expected 0 < fd_step < 1");
+    }
+  }
+  if (const auto n = s.find("continuation")) {
+    std::vector<int>& c = study->cold.continuation;
+    c.clear();
+    if (n->is_list()) {
+      for (const YamlNode& it : n->items()) c.push_back(it.as_int(1, 10000));
+    } else {
+      const std::string t = n->scalar_text("false, or a list of ramp step counts such as [4, 16]");
+      if (t == "false" || t == "no" || t == "off") {
+        // no continuation
+      } else {
+        c.push_back(n->as_int(1, 10000));
+      }
+    }
+  }
+  study->cold.warm_start = s.boolean_or("warm_start", study->cold.warm_start);
+  std::string err;
+  if (!o.IsValid(&err)) s.fail(err);
+}
+
+void read_outputs(const YamlNode& o, Study* study) {
+  o.expect_map();
+  o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
+                "discrepancy", "discrepancy_samples", "assumption3", "stiffness"});
+  OutputSelection& s = study->outputs;
+  s.solver = o.boolean_or("solver", s.solver);
+  s.tip = o.boolean_or("tip", s.tip);
+  s.tip_rotation = o.boolean_or("tip_rotation", s.tip_rotation);
+  s.rings = o.boolean_or("rings", s.rings);
+  if (const auto n = o.find("shape")) {
+    const std::string t = n->scalar_text("a number of shape samples (>= 2), or false");
+    if (t == "false" || t == "no" || t == "off") {
+      s.shape_samples = 0;
+    } else {
+      s.shape_samples = n->as_int(0, 100000);
+      if (s.shape_samples == 1) {
+        n->fail("shape = 1 is invalid: expected 0 (none) or at least 2 samples (base and tip)");
+      }
+    }
+  }
+  s.rod_displacements = o.boolean_or("rod_displacements", s.rod_displacements);
+  s.cc = o.boolean_or("cc", s.cc);
+  s.discrepancy = o.boolean_or("discrepancy", s.discrepancy);
+  s.discrepancy_samples = o.integer_or("discrepancy_samples", s.discrepancy_samples, 2, 100000);
+  s.assumption3 = o.boolean_or("assumption3", s.assumption3);
+  s.stiffness = o.boolean_or("stiffness", s.stiffness);
+  if (s.stiffness) {
+#if !__has_include("core/stiffness.hpp")
+    o.at("stiffness").fail(
+        "stiffness outputs are not available in this build (core/stiffness has not landed); "
+        "expected false");
+#endif
+  }
+}
+
+void read_conditions(const YamlNode& c, const RobotSpec& robot, Conditions* out,
+                     std::optional<YamlNode>* rods_node) {
+  c.expect_map();
+  c.check_keys({"theta", "delta", "rods", "feed", "base_rotation", "tip_force", "tip_moment",
+                "ring_force", "ring_moment", "distributed_force", "distributed_moment"});
+  const int n = static_cast<int>(robot.segments.size());
+  if (const auto rods = c.find("rods")) {
+    if (c.has("theta") || c.has("delta")) {
+      rods->fail("give the actuation either as theta/delta or as rods, not both");
+    }
+    rods->expect_list();
+    if (static_cast<int>(rods->size()) != n) {
+      rods->fail("expected one list of rod displacements per segment (" + std::to_string(n) +
+                 "), got " + std::to_string(rods->size()));
+    }
+    std::vector<Eigen::VectorXd> q;
+    for (std::size_t i = 0; i < rods->size(); ++i) {
+      const YamlNode it = rods->item(i);
+      const std::vector<double> v = it.as_quantity_list(Dimension::length);
+      const std::size_t m = robot.segments[i].rods.size();
+      if (v.size() != m) {
+        it.fail("segment " + std::to_string(i + 1) + " has " + std::to_string(m) + " rods, got " +
+                std::to_string(v.size()) + " displacement(s)");
+      }
+      q.emplace_back(Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(m)));
+    }
+    out->actuation = Actuation::rods(std::move(q));
+    rods_node->emplace(*rods);
+  } else {
+    std::vector<double> theta(n, 0.0), delta(n, 0.0);
+    if (const auto t = c.find("theta")) theta = read_per_segment(*t, Dimension::angle, n);
+    if (const auto d = c.find("delta")) delta = read_per_segment(*d, Dimension::angle, n);
+    out->actuation = Actuation::configuration(theta, delta);
+  }
+  if (const auto f = c.find("feed")) {
+    out->feed = f->as_quantity(Dimension::length);
+    if (*out->feed < 0) f->fail("feed = " + written(*f) + " is invalid: expected a length >= 0");
+  }
+  if (const auto b = c.find("base_rotation")) out->base_rotation = b->as_quantity(Dimension::angle);
+  Loads& L = out->loads;
+  if (const auto v = c.find("tip_force")) L.tip_force = read_vec3(*v, Dimension::force);
+  if (const auto v = c.find("tip_moment")) L.tip_moment = read_vec3(*v, Dimension::moment);
+  if (const auto v = c.find("ring_force")) L.ring_force = read_vec3_list(*v, Dimension::force, n, "force");
+  if (const auto v = c.find("ring_moment")) {
+    L.ring_moment = read_vec3_list(*v, Dimension::moment, n, "moment");
+  }
+  if (const auto v = c.find("distributed_force")) {
+    L.distributed_force = read_vec3(*v, Dimension::force_per_length);
+  }
+  if (const auto v = c.find("distributed_moment")) {
+    L.distributed_moment = read_vec3(*v, Dimension::moment_per_length);
+  }
+}
+
+/// Cross-checks of the axes against each other and the fixed conditions.
+void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<YamlNode>& axis_nodes) {
+  std::map<std::string, int> seen_params, seen_dims;
+  struct Where { const Parameter* p; int axis; };
+  std::vector<Where> all;
+  for (std::size_t a = 0; a < s.axes.size(); ++a) {
+    const GridAxis& ax = s.axes[a];
+    const YamlNode& node = axis_nodes[a];
+    if (reserved_names().count(ax.name)) {
+      node.fail("axis name '" + ax.name + "' is taken by an output variable or dimension; "
+                "rename the axis with name:");
+    }
+    for (const Parameter& p : ax.params) {
+      if (auto [it, fresh] = seen_params.emplace(p.name, p.line); !fresh) {
+        node.fail("parameter '" + p.name + "' is swept twice (first at line " +
+                  std::to_string(it->second) + "): expected each parameter in one axis only "
+                  "(use zip to vary parameters together)");
+      }
+      all.push_back({&p, static_cast<int>(a)});
+    }
+    if (auto [it, fresh] = seen_dims.emplace(ax.name, ax.line); !fresh) {
+      node.fail("axis name '" + ax.name + "' is used twice (first at line " +
+                std::to_string(it->second) + "): expected distinct dimension names");
+    }
+  }
+  const bool rods_mode = s.rod_actuation();
+  for (const Where& w : all) {
+    const Parameter& p = *w.p;
+    const YamlNode& node = axis_nodes[w.axis];
+    if (rods_mode && (p.target == Target::theta || p.target == Target::delta)) {
+      node.fail("axis " + p.name + " sweeps theta/delta but the actuation is given as rod "
+                "displacements (conditions.rods or a q axis): expected one kind of actuation");
+    }
+    for (const Where& o : all) {
+      if (o.p == w.p) continue;
+      const Parameter& q = *o.p;
+      const bool same_load = p.load == q.load && p.segment == q.segment;
+      const bool p_load = p.target == Target::load_component || p.target == Target::load_magnitude ||
+                          p.target == Target::load_polar || p.target == Target::load_azimuth;
+      if (p_load && same_load && p.target == Target::load_component &&
+          (q.target == Target::load_magnitude || q.target == Target::load_polar ||
+           q.target == Target::load_azimuth)) {
+        node.fail("axis " + p.name + " sets a component of a load that " + q.name +
+                  " sets by magnitude/direction: expected either components or "
+                  "magnitude/polar/azimuth for one load");
+      }
+      if (is_design(p.target) && p.target == q.target && p.segment >= 0 && q.segment < 0) {
+        node.fail("axis " + p.name + " sets one segment's value that " + q.name +
+                  " sets for every segment: expected one of the two");
+      }
+      if (p.target == Target::stem_stiffness && q.target == Target::stem_stiffness_rel_rod) {
+        node.fail("stem_stiffness and stem_stiffness_rel_rod both set K_C: expected one of them");
+      }
+      if (p.target == Target::rod_displacement && q.target == Target::rod_displacement &&
+          p.segment == q.segment && p.rod < q.rod) {
+        const RobotSpec& r = s.robot;
+        const RodSpec& a = r.segments[p.segment].rods[p.rod];
+        const RodSpec& b = r.segments[q.segment].rods[q.rod];
+        const double c = std::cos(a.angle - b.angle);
+        if (std::abs(c) > 1e-9) {
+          node.fail("axes " + p.name + " and " + q.name + " move rods of one segment that are not "
+                    "independent (their positions are " + fmt(std::acos(std::clamp(c, -1.0, 1.0)) *
+                    180 / std::numbers::pi) + " deg apart; under the differential actuation "
+                    "q = Q alpha only rods 90 deg apart can be set independently)");
+        }
+      }
+    }
+  }
+  if (s.point_count() > (std::size_t{1} << 40)) {
+    axes_node.fail("the grid has " + fmt(static_cast<double>(s.point_count())) +
+                   " points: expected at most 2^40");
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> parameter_names(const RobotSpec& robot) {
+  const int n = static_cast<int>(robot.segments.size());
+  std::vector<std::string> out;
+  for (int i = 1; i <= n; ++i) out.push_back("theta" + std::to_string(i));
+  for (int i = 1; i <= n; ++i) out.push_back("delta" + std::to_string(i));
+  for (int i = 1; i <= n; ++i)
+    for (std::size_t j = 1; j <= robot.segments[i - 1].rods.size(); ++j)
+      out.push_back(std::string("q").append(std::to_string(i)).append("_").append(std::to_string(j)));
+  out.push_back("feed");
+  out.push_back("base_rotation");
+  std::vector<std::string> loads = {"tip_force", "tip_moment", "distributed_force", "distributed_moment"};
+  for (int i = 1; i <= n; ++i) {
+    loads.push_back("ring" + std::to_string(i) + "_force");
+    loads.push_back("ring" + std::to_string(i) + "_moment");
+  }
+  for (const std::string& l : loads)
+    for (const char* suffix : {"", "_x", "_y", "_z", "_polar", "_azimuth"}) out.push_back(l + suffix);
+  out.push_back("gravity");
+  for (int i = 1; i <= n; ++i) out.push_back("length" + std::to_string(i));
+  for (const char* d : {"rod_total_length", "rod_diameter", "pitch_radius", "E", "nu"}) {
+    out.push_back(d);
+    for (int i = 1; i <= n; ++i) out.push_back(d + std::to_string(i));
+  }
+  out.push_back("stem_stiffness");
+  out.push_back("stem_stiffness_rel_rod");
+  out.push_back("end_effector_length");
+  for (const char* a : {"K_C", "L_ee", "L_all"}) out.push_back(a);
+  return out;
+}
+
+Study load_study_yaml(const std::string& text, const std::string& source_name,
+                      const fs::path& base_dir) {
+  const YamlDoc doc = YamlDoc::from_string(text, source_name);
+  const YamlNode root = doc.root();
+  if (root.is_null()) {
+    root.fail("the study is empty: expected a map with keys name, robot, conditions, solver, "
+              "axes, outputs");
+  }
+  root.expect_map();
+  root.check_keys({"name", "description", "robot", "conditions", "solver", "axes", "outputs"});
+  Study s;
+  s.source = source_name;
+  s.config_text = text;
+  s.name = root.string_or("name", fs::path(source_name).stem().string());
+  s.description = root.string_or("description", "");
+
+  // Robot: a file (relative to the study file), an inline map, or the paper robot.
+  if (const auto r = root.find("robot")) {
+    if (r->is_map()) {
+      s.robot = parse_robot_node(*r);
+      s.robot_source = "inline (" + r->location() + ")";
+    } else {
+      const std::string given = r->as_string();
+      fs::path p(given);
+      if (p.is_relative() && !base_dir.empty()) p = base_dir / p;
+      std::error_code ec;
+      if (!fs::exists(p, ec)) {
+        r->fail("robot file '" + given + "' not found (looked for " + fs::absolute(p, ec).string() +
+                "): expected a robot YAML path (relative to the study file) or an inline map");
+      }
+      s.robot = load_robot_file(p.string());
+      s.robot_source = p.string();
+    }
+  } else {
+    s.robot = parse_robot_yaml(embedded::kPaperRobotYaml, kEmbeddedPaperRobotSource);
+    s.robot_source = kEmbeddedPaperRobotSource;
+  }
+  const Robot base(s.robot, s.robot_source);
+
+  std::optional<YamlNode> rods_node;
+  if (const auto c = root.find("conditions")) {
+    read_conditions(*c, s.robot, &s.conditions, &rods_node);
+  } else {
+    const int n = base.num_segments();
+    s.conditions.actuation = Actuation::configuration(std::vector<double>(n, 0.0),
+                                                      std::vector<double>(n, 0.0));
+  }
+  if (const auto so = root.find("solver")) read_solver(*so, &s);
+
+  // Axes.
+  const YamlNode axes_node = root.at("axes");
+  axes_node.expect_list();
+  if (axes_node.size() == 0) {
+    axes_node.fail("expected at least one axis (for a single point, an axis with one value, "
+                   "e.g. {param: theta1, values: [30deg]})");
+  }
+  std::vector<YamlNode> axis_nodes = axes_node.items();
+  bool any_rod_axis = false;
+  for (const YamlNode& an : axis_nodes) {
+    an.expect_map();
+    GridAxis ax;
+    ax.line = an.line();
+    if (const auto zip = an.find("zip")) {
+      an.check_keys({"zip", "name"});
+      zip->expect_list();
+      if (zip->size() < 2) zip->fail("expected at least two parameters to zip, got " + std::to_string(zip->size()));
+      for (const YamlNode& m : zip->items()) {
+        Parameter p;
+        std::vector<double> v;
+        read_member(m, s.robot, false, s.conditions, &p, &v);
+        if (!ax.values.empty() && v.size() != ax.values.front().size()) {
+          m.fail("zipped parameter " + p.name + " has " + std::to_string(v.size()) +
+                 " values, expected as many as " + ax.params.front().name + " (" +
+                 std::to_string(ax.values.front().size()) + ")");
+        }
+        ax.params.push_back(p);
+        ax.values.push_back(std::move(v));
+      }
+    } else {
+      Parameter p;
+      std::vector<double> v;
+      read_member(an, s.robot, true, s.conditions, &p, &v);
+      ax.params.push_back(p);
+      ax.values.push_back(std::move(v));
+    }
+    ax.name = ax.params.front().name;
+    if (const auto nm = an.find("name")) {
+      ax.name = nm->as_string();
+      const bool ok = !ax.name.empty() && std::all_of(ax.name.begin(), ax.name.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
+      }) && !std::isdigit(static_cast<unsigned char>(ax.name.front()));
+      if (!ok) {
+        nm->fail("axis name '" + ax.name + "' is invalid: expected letters, digits and '_', "
+                 "not starting with a digit");
+      }
+    }
+    for (const Parameter& p : ax.params) any_rod_axis |= p.target == Target::rod_displacement;
+    s.axes.push_back(std::move(ax));
+  }
+  if (any_rod_axis && !s.rod_actuation()) {
+    // q axes: the actuation is in rod space; fixed theta/delta are not allowed with them.
+    if (const auto c = root.find("conditions"); c && (c->has("theta") || c->has("delta"))) {
+      c->at(c->has("theta") ? "theta" : "delta")
+          .fail("rod displacement axes (q<i>_<j>) need the fixed actuation as conditions.rods, "
+                "not theta/delta");
+    }
+    std::vector<Eigen::VectorXd> q;
+    for (const SegmentSpec& seg : s.robot.segments) {
+      q.push_back(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(seg.rods.size())));
+    }
+    s.conditions.actuation = Actuation::rods(std::move(q));
+  }
+  check_axes(s, axes_node, axis_nodes);
+
+  // The fixed conditions must be valid for the base robot (e.g. differential rods).
+  {
+    ResolvedConditions rc;
+    std::string err;
+    if (!resolve_conditions(base, s.conditions, &rc, &err)) {
+      if (rods_node) rods_node->fail(err);
+      if (const auto c = root.find("conditions")) c->fail(err);
+      root.fail(err);
+    }
+  }
+  if (const auto o = root.find("outputs")) read_outputs(*o, &s);
+  return s;
+}
+
+Study load_study_file(const std::string& path) {
+  const std::string text = read_text_file(path);
+  return load_study_yaml(text, path, fs::path(path).parent_path());
+}
+
+const char* default_study_yaml() { return embedded::kDefaultStudyYaml; }
+
+Study default_study() { return load_study_yaml(default_study_yaml(), kDefaultStudySource); }
+
+}  // namespace vcmap::grid

@@ -1,0 +1,291 @@
+// End-to-end tests of `vcmap run`, `vcmap validate` and `vcmap info` through the program
+// itself: output, overwrite refusal, backend invariance of the files, kill -9 and SIGINT
+// of a child run followed by --resume (datasets compared with /usr/bin/python3 + h5py),
+// and refusal to resume a changed study.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grids/engine.hpp"
+#include "grids/study.hpp"
+#include "outputs/study_writer.hpp"
+
+namespace vcmap {
+namespace {
+
+namespace fs = std::filesystem;
+
+#ifdef VCMAP_EXE
+const char* kExe = VCMAP_EXE;
+#else
+const char* kExe = VCMAP_BINARY_DIR "/analyzer/vcmap";
+#endif
+const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";
+const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// A child process running vcmap with stdout/stderr redirected to files.
+struct Child {
+  pid_t pid = -1;
+  fs::path out, err;
+};
+
+Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
+  static int counter = 0;
+  Child c;
+  const std::string tag = std::to_string(getpid()) + "_" + std::to_string(++counter);
+  c.out = dir / ("stdout_" + tag + ".txt");
+  c.err = dir / ("stderr_" + tag + ".txt");
+  std::vector<std::string> argv_s = {kExe};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  c.pid = fork();
+  if (c.pid == 0) {
+    if (chdir(dir.c_str()) != 0) _exit(127);
+    const int o = open(c.out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = open(c.err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(o, 1);
+    dup2(e, 2);
+    std::vector<char*> argv;
+    for (std::string& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(kExe, argv.data());
+    _exit(127);
+  }
+  return c;
+}
+
+/// Exit code, or 128 + signal for a killed child.
+int wait_for(const Child& c) {
+  int status = 0;
+  waitpid(c.pid, &status, 0);
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+Result run(const std::vector<std::string>& args, const fs::path& dir) {
+  const Child c = spawn(args, dir);
+  Result r;
+  r.code = wait_for(c);
+  r.out = slurp(c.out);
+  r.err = slurp(c.err);
+  return r;
+}
+
+/// Waits until the child's progress lines report at least `percent`, or it exits.
+bool wait_progress(const Child& c, double percent) {
+  const std::regex re(R"(progress: ([0-9.]+)%)");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::string err = slurp(c.err);
+    double best = -1;
+    for (auto it = std::sregex_iterator(err.begin(), err.end(), re); it != std::sregex_iterator(); ++it) {
+      best = std::max(best, std::stod((*it)[1].str()));
+    }
+    if (best >= percent) return true;
+    int status = 0;
+    if (waitpid(c.pid, &status, WNOHANG) == c.pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+/// Runs /usr/bin/python3 with h5py: every dataset of `a` and `b` equal (same names, shapes,
+/// dtypes and bytes). Returns the script's output ("equal N" on success).
+std::string compare_h5(const fs::path& a, const fs::path& b, const fs::path& dir) {
+  const fs::path script = dir / "compare.py";
+  std::ofstream(script) << R"(import sys, h5py, numpy as np
+a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
+na = [n for n in a if isinstance(a[n], h5py.Dataset)]
+nb = [n for n in b if isinstance(b[n], h5py.Dataset)]
+if na != nb:
+    print("names differ", na, nb); sys.exit(1)
+for n in na:
+    x, y = a[n][()], b[n][()]
+    if a[n].dtype != b[n].dtype or np.shape(x) != np.shape(y):
+        print("dtype/shape differ", n); sys.exit(1)
+    same = list(x) == list(y) if x.dtype.kind == "O" else x.tobytes() == y.tobytes()
+    if not same:
+        print("values differ", n); sys.exit(1)
+print("equal", len(na))
+)";
+  const std::string cmd = "/usr/bin/python3 " + script.string() + " " + a.string() + " " +
+                          b.string() + " > " + (dir / "compare.txt").string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  return slurp(dir / "compare.txt") + (rc == 0 ? "" : " (exit " + std::to_string(rc) + ")");
+}
+
+class RunCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("vcmap_run_cli_" + std::to_string(getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+  fs::path dir_;
+};
+
+TEST_F(RunCli, ValidatePrintsPointsAndExpectedBytes) {
+  const std::string study = kStudies + "small_discrepancy.yaml";
+  const Result r = run({"validate", study}, dir_);
+  EXPECT_EQ(r.code, 0) << r.err;
+  const grid::Study s = grid::load_study_file(study);
+  const std::size_t bytes = grid::expected_output_bytes(s, grid::output_layout(s));
+  EXPECT_NE(r.out.find("\n60 points\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("expected output: " + std::to_string(bytes) + " bytes"), std::string::npos) << r.out;
+  const Result d = run({"validate", kStudies + "small_design.yaml"}, dir_);
+  EXPECT_EQ(d.code, 0);
+  EXPECT_NE(d.out.find("18 distinct robot(s), 2 invalid"), std::string::npos) << d.out;
+  const Result bad = run({"validate", kTestStudies + "bad_axis.yaml"}, dir_);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("bad_axis.yaml:5: key axes[1].param: unknown parameter 'delt2'"), std::string::npos)
+      << bad.err;
+  EXPECT_NE(bad.err.find("did you mean 'delta2'"), std::string::npos) << bad.err;
+}
+
+TEST_F(RunCli, RunWritesFileSidecarAndRefusesToOverwrite) {
+  const std::string study = kStudies + "small_workspace.yaml";
+  const Result r = run({"run", study, "-o", "ws.h5"}, dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("wrote ws.h5"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(dir_ / "ws.h5"));
+  EXPECT_TRUE(fs::exists(dir_ / "ws.xmf"));
+  EXPECT_FALSE(fs::exists(dir_ / "ws.h5.partial"));
+  EXPECT_NE(r.err.find("done: 48 points, failures: none"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("points/s"), std::string::npos);
+
+  const Result info = run({"info", "ws.h5"}, dir_);
+  EXPECT_EQ(info.code, 0) << info.err;
+  EXPECT_NE(info.out.find("paper robot workspace (small)"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("theta1"), std::string::npos);
+
+  const Result again = run({"run", study, "-o", "ws.h5"}, dir_);
+  EXPECT_EQ(again.code, 2);
+  EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
+  const Result forced = run({"run", study, "-o", "ws.h5", "--force", "--quiet"}, dir_);
+  EXPECT_EQ(forced.code, 0) << forced.err;
+  EXPECT_EQ(forced.err, "");
+  const Result nothing = run({"run", study, "-o", "other.h5", "--resume"}, dir_);
+  EXPECT_EQ(nothing.code, 2);
+  EXPECT_NE(nothing.err.find("nothing to resume"), std::string::npos) << nothing.err;
+}
+
+TEST_F(RunCli, DefaultStudyRunsWithoutArguments) {
+  const Result r = run({"run", "--quiet"}, dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("wrote vcmap_default.h5"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(dir_ / "vcmap_default.h5"));
+  EXPECT_TRUE(fs::exists(dir_ / "vcmap_default.xmf"));
+  const out::StudyState st = out::read_state(dir_ / "vcmap_default.h5");
+  EXPECT_EQ(st.rows_done, st.done.size());
+  EXPECT_EQ(std::get<std::string>(*out::find_attribute(st.schema.attributes, "config_yaml")),
+            grid::default_study_yaml());
+}
+
+TEST_F(RunCli, FilesAreIdenticalAcrossBackendsAndThreads) {
+  const std::string study = kStudies + "small_discrepancy.yaml";
+  ASSERT_EQ(run({"run", study, "-o", "tbb1.h5", "--threads", "1", "-q"}, dir_).code, 0);
+  ASSERT_EQ(run({"run", study, "-o", "omp2.h5", "--threads", "2", "--backend", "openmp", "-q"}, dir_).code, 0);
+  const std::string cmp = compare_h5(dir_ / "tbb1.h5", dir_ / "omp2.h5", dir_);
+  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
+}
+
+TEST_F(RunCli, KillMinus9ThenResumeGivesIdenticalDatasets) {
+  const std::string study = kTestStudies + "cli_long.yaml";
+  ASSERT_EQ(run({"run", study, "-o", "ref.h5", "-q"}, dir_).code, 0);
+
+  const Child c = spawn({"run", study, "-o", "out.h5", "--threads", "1", "--flush-interval", "0.05",
+                         "--progress-interval", "0.02"},
+                        dir_);
+  ASSERT_TRUE(wait_progress(c, 15.0)) << slurp(c.err);
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a few flushes later
+  ASSERT_EQ(kill(c.pid, SIGKILL), 0);  // the child's own PID
+  EXPECT_EQ(wait_for(c), 128 + SIGKILL);
+  ASSERT_TRUE(fs::exists(dir_ / "out.h5.partial"));
+  EXPECT_FALSE(fs::exists(dir_ / "out.h5"));
+  const out::StudyState st = out::read_state(dir_ / "out.h5");
+  EXPECT_GT(st.rows_done, 0u);
+  EXPECT_LT(st.rows_done, st.done.size());
+
+  const Result info = run({"info", "out.h5"}, dir_);
+  EXPECT_EQ(info.code, 0) << info.err;
+
+  const Result refused = run({"run", study, "-o", "out.h5"}, dir_);
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("--resume"), std::string::npos) << refused.err;
+
+  const Result resumed = run({"run", study, "-o", "out.h5", "--resume"}, dir_);
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  EXPECT_NE(resumed.err.find("resuming: " + std::to_string(st.done.size() - st.rows_done) + " rows left"),
+            std::string::npos)
+      << resumed.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out.h5.partial"));
+  const std::string cmp = compare_h5(dir_ / "ref.h5", dir_ / "out.h5", dir_);
+  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
+}
+
+TEST_F(RunCli, SigintStopsCleanlyAndAChangedStudyIsNotResumed) {
+  // The study is copied so that it can be changed between the runs.
+  const fs::path study = dir_ / "study.yaml";
+  const std::string text = slurp(kTestStudies + "cli_long.yaml");
+  std::ofstream(study) << text;
+  ASSERT_EQ(run({"run", "study.yaml", "-o", "ref.h5", "-q"}, dir_).code, 0);
+
+  const Child c = spawn({"run", "study.yaml", "-o", "out.h5", "--threads", "1", "--progress-interval", "0.02"},
+                        dir_);
+  ASSERT_TRUE(wait_progress(c, 15.0)) << slurp(c.err);
+  ASSERT_EQ(kill(c.pid, SIGINT), 0);
+  EXPECT_EQ(wait_for(c), 128 + SIGINT);
+  const std::string err = slurp(c.err);
+  EXPECT_NE(err.find("interrupted by SIGINT"), std::string::npos) << err;
+  EXPECT_NE(err.find("resume with: vcmap run study.yaml -o out.h5 --resume"), std::string::npos) << err;
+  ASSERT_TRUE(fs::exists(dir_ / "out.h5.partial"));
+  const out::StudyState st = out::read_state(dir_ / "out.h5");
+  EXPECT_GT(st.rows_done, 0u);
+  EXPECT_LT(st.rows_done, st.done.size());
+
+  std::string changed = text;
+  changed.replace(changed.find("10g"), 3, "11g");
+  std::ofstream(study) << changed;
+  const Result refused = run({"run", "study.yaml", "-o", "out.h5", "--resume"}, dir_);
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("the study changed"), std::string::npos) << refused.err;
+  EXPECT_TRUE(fs::exists(dir_ / "out.h5.partial"));
+
+  std::ofstream(study) << text;
+  const Result resumed = run({"run", "study.yaml", "-o", "out.h5", "--resume", "--backend", "openmp"}, dir_);
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  const std::string cmp = compare_h5(dir_ / "ref.h5", dir_ / "out.h5", dir_);
+  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
+}
+
+}  // namespace
+}  // namespace vcmap
