@@ -18,6 +18,8 @@
 
 #include "core/cc.hpp"
 #include "core/conditions.hpp"
+#include "core/lumped_rod.hpp"
+#include "core/stiffness.hpp"
 #include "grids/row_queue.hpp"
 
 namespace vcmap::grid {
@@ -155,6 +157,12 @@ OutputLayout output_layout(const Study& s) {
         for (std::size_t j = 0; j < s.robot.segments[i].rods.size(); ++j)
           d.labels.push_back("seg" + std::to_string(i + 1) + "_rod" + std::to_string(j + 1));
       d.long_name = "backbone rod (segment, rod)";
+    } else if (name == "twist") {
+      d.labels = {"dp_x", "dp_y", "dp_z", "dtheta_x", "dtheta_y", "dtheta_z"};
+      d.long_name = "tip displacement and small rotation, world frame (rows of C)";
+    } else if (name == "wrench") {
+      d.labels = {"F_x", "F_y", "F_z", "M_x", "M_y", "M_z"};
+      d.long_name = "tip force and moment, world frame (columns of C)";
     }
     d.size = d.labels.empty() ? d.coords.size() : d.labels.size();
     L.trailing.push_back(std::move(d));
@@ -213,6 +221,24 @@ OutputLayout output_layout(const Study& s) {
   if (o.assumption3) {
     var("assumption3_error", ValueType::f64, {}, "1", "assumption-3 error, max over arc length");
   }
+  if (o.stiffness) {
+    var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
+        "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
+        "(blocks in m/N, m/(N m), rad/N, rad/(N m))");
+    var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
+        "VC directional stiffness k_a = 1/C_aa (inf along a rigid direction)");
+    OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict");
+    sv->flag_values = {0, 1};
+    sv->flag_meanings = "unstable stable";
+    var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
+        "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
+  }
+  if (o.lumped) {
+    var("lumped_directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
+        "lumped-rod directional stiffness k_a = 1/C_aa (rod of m K_B, m K_E at the VC tip orientation)");
+    var("lumped_couple_error", ValueType::f64, {}, "rad",
+        "lumped rod: tip orientation error of the matched actuation couple");
+  }
   for (const GridAxis& a : s.axes) {
     for (std::size_t m = 1; m < a.params.size(); ++m) {
       const Parameter& p = a.params[m];
@@ -255,6 +281,7 @@ struct Engine::Columns {
   int tip = -1, tip_rot = -1, ring_pos = -1, ring_rot = -1, shape = -1, rods = -1;
   int cc_tip = -1, cc_rot = -1, cc_shape = -1;
   int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
+  int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
   struct Zip {
     int var, axis, param;
   };
@@ -283,6 +310,11 @@ struct Engine::Worker {
   std::size_t lazy_design = kNone;
   std::string lazy_error;
   std::vector<std::size_t> idx;
+  /// Compliance buffers, rebuilt when the design changes (they hold the design's scales
+  /// and its unloaded reference determinant sign).
+  std::optional<StiffnessWorkspace> sws;
+  std::size_t sws_design = kNone;
+  Compliance compliance;
 };
 
 Engine::Engine(Study study)
@@ -307,6 +339,12 @@ Engine::Engine(Study study)
   c.d_ang = layout_.index("tip_angle_discrepancy");
   c.d_shape = layout_.index("shape_discrepancy");
   c.a3 = layout_.index("assumption3_error");
+  c.compliance = layout_.index("compliance");
+  c.k_dir = layout_.index("directional_stiffness");
+  c.stable = layout_.index("stable");
+  c.min_eig = layout_.index("min_stiffness_eigenvalue");
+  c.lumped_k = layout_.index("lumped_directional_stiffness");
+  c.lumped_err = layout_.index("lumped_couple_error");
   for (const OutputVariable& v : layout_.variables) c.vpp.push_back(v.values_per_point);
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
@@ -693,6 +731,30 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
         put1(C.d_shape, j, dd.shape);
       }
       put1(C.a3, j, sol.assumption3_error);
+      if (C.compliance >= 0) {
+        if (w.sws_design != design || !w.sws) {
+          w.sws.emplace(*robot);
+          w.sws_design = design;
+        }
+        // NaN outputs when the compliance cannot be evaluated (non-finite derivatives).
+        if (vcm_compliance(*robot, *w.sws, sol, opt, StiffnessOptions{}, &w.compliance)) {
+          const Compliance& cm = w.compliance;
+          double* d = f64(C.compliance, j);
+          for (int r = 0; r < 6; ++r)
+            for (int c = 0; c < 6; ++c) d[6 * r + c] = cm.C(r, c);  // [twist, wrench]
+          put3(C.k_dir, j, cm.directional);
+          out->columns[C.stable].u8[j] = cm.stability.stable ? 1 : 0;
+          put1(C.min_eig, j, cm.stability.min_stiffness_eigenvalue);
+        }
+      }
+      if (C.lumped_k >= 0) {
+        const LumpedComparison lc =
+            compare_with_lumped_rod(*robot, sol, LumpedRodOptions{}, StiffnessOptions{});
+        if (lc.ok) {
+          put3(C.lumped_k, j, lc.compliance.directional);
+          put1(C.lumped_err, j, lc.match.orientation_error);
+        }
+      }
     }
     // The chain: the next point starts from this one, or cold after a failure.
     have_guess = ok && study_.cold.warm_start;

@@ -425,8 +425,8 @@ const std::set<std::string>& reserved_names() {
       "status", "iterations", "integrations", "residual", "tip_position", "tip_rotation",
       "ring_position", "ring_rotation", "shape", "cc_shape", "rod_displacement",
       "cc_tip_position", "cc_tip_rotation", "tip_discrepancy", "tip_angle_discrepancy",
-      "shape_discrepancy", "assumption3_error", "compliance", "stiffness_x", "stiffness_y",
-      "stiffness_z", "done", "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist"};
+      "shape_discrepancy", "assumption3_error", "compliance", "directional_stiffness", "stable",
+      "min_stiffness_eigenvalue", "lumped_directional_stiffness", "lumped_couple_error", "done", "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist"};
   return names;
 }
 
@@ -564,7 +564,7 @@ void read_solver(const YamlNode& s, Study* study) {
 void read_outputs(const YamlNode& o, Study* study) {
   o.expect_map();
   o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
-                "discrepancy", "discrepancy_samples", "assumption3", "stiffness"});
+                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -587,12 +587,27 @@ void read_outputs(const YamlNode& o, Study* study) {
   s.discrepancy_samples = o.integer_or("discrepancy_samples", s.discrepancy_samples, 2, 100000);
   s.assumption3 = o.boolean_or("assumption3", s.assumption3);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
-  if (s.stiffness) {
-#if !__has_include("core/stiffness.hpp")
-    o.at("stiffness").fail(
-        "stiffness outputs are not available in this build (core/stiffness has not landed); "
-        "expected false");
-#endif
+  s.lumped = o.boolean_or("lumped", s.lumped);
+  if (s.lumped) {
+    // The comparison of the paper's Fig. 7(a.2) is defined for one segment without a stem.
+    const std::size_t n = study->robot.segments.size();
+    if (n != 1) {
+      o.at("lumped").fail("the lumped-rod comparison needs a one-segment robot; this robot has " +
+                          std::to_string(n) + " segments: expected false");
+    }
+    const double feed = study->conditions.feed.value_or(study->robot.stem.default_feed);
+    if (feed != 0) {
+      o.at("lumped").fail("the lumped-rod comparison needs feed 0 (no stem); the study's feed is " +
+                          std::to_string(feed) + " m: expected feed: 0 or lumped: false");
+    }
+    for (const GridAxis& a : study->axes) {
+      for (const Parameter& p : a.params) {
+        if (p.target == Target::feed) {
+          o.at("lumped").fail("the lumped-rod comparison needs feed 0 (no stem), but axis '" + a.name +
+                              "' (line " + std::to_string(p.line) + ") sweeps the feed: expected lumped: false");
+        }
+      }
+    }
   }
 }
 

@@ -102,7 +102,12 @@ struct OutputSelection {
   bool discrepancy = false;       ///< tip_discrepancy, tip_angle_discrepancy, shape_discrepancy
   int discrepancy_samples = 21;   ///< samples of the shape distance when shape_samples = 0
   bool assumption3 = false;       ///< assumption3_error
-  bool stiffness = false;         ///< compliance and directional stiffness (core/stiffness)
+  /// compliance [twist, wrench], directional_stiffness [xyz], stable, min_stiffness_eigenvalue
+  /// (core/stiffness.hpp: implicit function theorem on the exact shooting Jacobian)
+  bool stiffness = false;
+  /// lumped_directional_stiffness [xyz], lumped_couple_error: the lumped Cosserat rod bent
+  /// to the same tip orientation (core/lumped_rod.hpp; one-segment robots at feed 0)
+  bool lumped = false;
   /// Samples the VC solve must record: shape_samples, or discrepancy_samples when only
   /// the discrepancy needs them; 0 when none.
   int recorded_samples() const;

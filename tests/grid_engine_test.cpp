@@ -14,6 +14,8 @@
 
 #include "core/cc.hpp"
 #include "core/fk.hpp"
+#include "core/lumped_rod.hpp"
+#include "core/stiffness.hpp"
 #include "grids/engine.hpp"
 #include "grids/row_queue.hpp"
 #include "grids/study.hpp"
@@ -146,6 +148,71 @@ TEST(GridEngine, PointsMatchDirectSolves) {
     EXPECT_EQ(r.columns[rods].f64[8 * j + 5], q[1][1]);
   }
   EXPECT_EQ(rows.at(0).columns[e.layout().index("status")].u8[0], 0);
+}
+
+/// Stiffness outputs of a design study (segment length x bend, the Fig. 7 setting): each
+/// point's compliance, directional stiffness, stability and lumped-rod stiffness equal
+/// those of a direct solve, thread counts give the same bits, and the VCM is stiffer than
+/// the lumped rod (the paper's Fig. 7 finding).
+TEST(GridEngine, StiffnessOutputsMatchDirectEvaluation) {
+  const Engine e(load(R"(
+robot:
+  name: one segment
+  rod: {diameter: 0.37mm, E: 50GPa, nu: 0.33}
+  segments:
+    - {length: 40mm, rod_total_length: 540mm, rods: {count: 4, pitch_radius: 0.85mm}}
+  end_effector_length: 0mm
+conditions: {theta: [0deg], delta: [30deg], feed: 0mm, tip_force: [0, 5g, 0]}
+outputs: {tip_rotation: true, stiffness: true, lumped: true}
+axes:
+  - zip:
+      - {param: length1, values: [30mm, 50mm]}
+      - {param: rod_total_length1, values: [530mm, 550mm]}
+  - {param: theta1, linspace: [0deg, 100deg, 5]}
+)"));
+  const auto rows = run_rows(e, Backend::tbb, 2);
+  const auto rows1 = run_rows(e, Backend::openmp, 1);
+  const OutputLayout& L = e.layout();
+  const int comp = L.index("compliance"), kd = L.index("directional_stiffness");
+  const int stable = L.index("stable"), lk = L.index("lumped_directional_stiffness");
+  ASSERT_GE(comp, 0);
+  ASSERT_GE(lk, 0);
+  ASSERT_GE(L.index("min_stiffness_eigenvalue"), 0);
+  for (const auto& [r, res] : rows) EXPECT_TRUE(bitwise_equal(res, rows1.at(r))) << "row " << r;
+  const std::size_t n = e.study().row_length();
+  for (std::size_t flat = 0; flat < e.study().point_count(); ++flat) {
+    RobotSpec spec;
+    Conditions c;
+    std::string err;
+    ASSERT_TRUE(e.point_conditions(flat, &spec, &c, &err)) << err;
+    const Robot robot(spec);
+    Workspace ws(robot);
+    const FkSolution s = solve_fk(robot, ws, c, nullptr, e.study().solver);
+    ASSERT_TRUE(s.summary.ok());
+    StiffnessWorkspace sws(robot);
+    Compliance direct;
+    ASSERT_TRUE(vcm_compliance(robot, sws, s, e.study().solver, StiffnessOptions{}, &direct));
+    const RowResult& row = rows.at(flat / n);
+    const std::size_t j = flat % n;
+    const double scale = direct.C.cwiseAbs().maxCoeff();
+    for (int a = 0; a < 36; ++a) {
+      // Chained and cold solves agree to the solver tolerance, and so do their compliances.
+      EXPECT_NEAR(row.columns[comp].f64[36 * j + a], direct.C(a / 6, a % 6), 1e-6 * scale) << flat;
+    }
+    EXPECT_EQ(row.columns[stable].u8[j], direct.stability.stable ? 1 : 0);
+    const LumpedComparison lc = compare_with_lumped_rod(robot, s, LumpedRodOptions{}, StiffnessOptions{});
+    ASSERT_TRUE(lc.ok) << lc.message;
+    for (int a = 0; a < 3; ++a) {
+      const double k = row.columns[kd].f64[3 * j + a], kl = row.columns[lk].f64[3 * j + a];
+      if (std::isinf(direct.directional[a])) {
+        EXPECT_TRUE(std::isinf(k));
+      } else {
+        EXPECT_NEAR(k, direct.directional[a], 1e-6 * std::abs(direct.directional[a]));
+      }
+      EXPECT_NEAR(kl, lc.compliance.directional[a], 1e-6 * std::abs(lc.compliance.directional[a]));
+      EXPECT_GT(k, kl) << "point " << flat << " axis " << a;
+    }
+  }
 }
 
 TEST(GridEngine, OnePointGridEqualsSolveFk) {

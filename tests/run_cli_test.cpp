@@ -288,4 +288,41 @@ TEST_F(RunCli, SigintStopsCleanlyAndAChangedStudyIsNotResumed) {
 }
 
 }  // namespace
+/// The shipped studies' small variants run, and the plot script renders each one's
+/// figure (a map, the workspace cloud, shapes, the Fig. 7 stiffness plot) as a non-empty
+/// PNG: the file as vcmap writes it is what the plotting side reads.
+TEST_F(RunCli, PlotsRenderForTheShippedSmallStudies) {
+  struct Case {
+    std::string study, plot;
+  };
+  const std::vector<Case> cases = {
+      {"small_discrepancy", "map F tip_discrepancy --x delta1 --y theta1 --sel tip_force=0.196"},
+      {"small_workspace", "workspace F --color feed"},
+      {"small_workspace", "shapes F --sel feed=0.04 --max 8 --color theta1"},
+      {"small_design", "map F tip_discrepancy --x pitch_radius --y rod_diameter --sel theta1=1.57 --sel rod_total_length=0.7"},
+      {"fig7_stiffness", "stiffness F --x theta1 --sel length1=0.04 --logy"},
+  };
+  int k = 0;
+  for (const Case& c : cases) {
+    const std::string h5 = c.study + ".h5";
+    if (!fs::exists(dir_ / h5)) {
+      const Result r = run({"run", kStudies + c.study + ".yaml", "-o", h5, "-q", "--force"}, dir_);
+      ASSERT_EQ(r.code, 0) << c.study << ": " << r.err;
+    }
+    const fs::path png = dir_ / ("plot" + std::to_string(k++) + ".png");
+    std::string args = c.plot;
+    args.replace(args.find(" F "), 3, " " + (dir_ / h5).string() + " ");
+    const std::string cmd = std::string(VCMAP_SOURCE_DIR) + "/scripts/vcmap-plot " + args + " --dpi 72 -o " +
+                            png.string() + " > " + (dir_ / "plot.txt").string() + " 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << slurp(dir_ / "plot.txt");
+    ASSERT_TRUE(fs::exists(png)) << cmd;
+    EXPECT_GT(fs::file_size(png), 5'000u) << cmd;
+    std::ifstream in(png, std::ios::binary);
+    char sig[4] = {};
+    in.read(sig, 4);
+    EXPECT_EQ(std::string(sig + 1, 3), "PNG") << cmd;
+    EXPECT_EQ(slurp(dir_ / "plot.txt").find("failed"), std::string::npos) << slurp(dir_ / "plot.txt");
+  }
+}
+
 }  // namespace vcmap

@@ -364,6 +364,12 @@ TEST(StudyConfig, EveryConfigErrorNamesFileLineKeyValueAndExpectation) {
        {"bad.yaml:1: key outputs.shape", "shape = 1 is invalid", "at least 2"}},
       {"shape text", "outputs: {shape: many}\naxes: [{param: feed, values: [0]}]\n",
        {"bad.yaml:1: key outputs.shape", "\"many\" is not an integer"}},
+      {"lumped on two segments", "outputs: {lumped: true}\naxes: [{param: theta1, values: [0]}]\n",
+       {"bad.yaml:1: key outputs.lumped", "one-segment robot", "2 segments", "expected false"}},
+      {"lumped with a feed axis",
+       "robot:\n  rod: {diameter: 0.4mm, E: 50GPa}\n  segments:\n    - {length: 30mm, rod_total_length: 300mm, rods: {pitch_radius: 1mm, count: 4}}\n"
+       "outputs: {lumped: true}\naxes: [{param: feed, values: [0, 1mm]}]\n",
+       {"bad.yaml:5: key outputs.lumped", "sweeps the feed", "line 6"}},
       {"unknown output", "outputs: {discrepency: true}\naxes: [{param: feed, values: [0]}]\n",
        {"bad.yaml:1", "unknown key 'discrepency'", "did you mean 'discrepancy'"}},
       {"robot file", "robot: nope.yaml\naxes: [{param: feed, values: [0]}]\n",

@@ -15,18 +15,20 @@
 # angle is theta1 cL / (1 + cL), c = EA rho^2 / (2 EI L_all) (MODEL.md 9), about 0.61 x
 # at 20 mm and 0.82 x at 60 mm.
 #
-# Not yet expressible in the study schema (for the lead to align):
-#  * the lumped-rod comparison (the paper's Fig. 7 a.2): proposed `outputs: {lumped: true}`,
-#    giving lumped_stiffness_x/y/z per point from core/lumped_rod.hpp
-#    compare_with_lumped_rod (one-segment robots, feed 0 only);
-#  * an axis of the ACTUAL tip bend angle (the paper's abscissa), which depends on L.
-# Until then `vcmap stiffness --fig7 [--csv fig7.csv]` runs this sweep itself over the
-# actual tip angle 0..90 deg and prints both models' k_x, k_y, k_z.
+# Per point also the lumped-rod comparison (the paper's Fig. 7 a.2, `lumped: true`): a
+# classical Cosserat rod of stiffness m K_B, m K_E bent by a tip couple to the VCM tip
+# orientation, its k_x, k_y, k_z in lumped_directional_stiffness.
+#
+#   vcmap-plot stiffness fig7_stiffness.h5 --x theta1 --sel length1=0.04 --logy
+#
+# The row is the commanded angle; the paper's abscissa is the ACTUAL tip angle, which
+# depends on L (tip_rotation is stored, so plots can use it). `vcmap stiffness --fig7
+# [--csv fig7.csv]` runs the same sweep over the actual tip angle 0..90 deg instead.
 name: Fig. 7 tip stiffness of one 4-rod segment (VCM)
 description: >-
   One 4-rod segment with the paper's rods, L_all = L + 500 mm, no stem, no end effector,
   no load, bent towards +x_w. Axes: segment length (zipped with L_all), commanded bend
-  angle (the row). Outputs: compliance, directional stiffness, stability.
+  angle (the row). Outputs: compliance, directional stiffness, stability, lumped-rod stiffness.
 
 robot:
   name: Fig. 7 segment
@@ -53,3 +55,4 @@ outputs:
   tip: true
   tip_rotation: true
   stiffness: true
+  lumped: true

@@ -73,6 +73,17 @@ def grid_axes(ds):
     return [c for c in ds.coords if ds[c].ndim == 1 and np.issubdtype(ds[c].dtype, np.number)]
 
 
+def color_source(ds, name, status="status"):
+    """A per-point variable to colour by, or a grid axis broadcast over the grid."""
+    if name in ds.data_vars:
+        return ds[name]
+    if name in grid_axes(ds) and name in ds.coords:
+        ref = status if status and status in ds.data_vars else "done"
+        if ref in ds.data_vars:
+            return ds[name].broadcast_like(ds[ref]).rename(name)
+    return require_var(ds, name)
+
+
 def require_var(ds, name, what="variable"):
     if name not in ds.data_vars:
         raise PlotError("no %s '%s' in the file; variables: %s" % (what, name, ", ".join(ds.data_vars) or "(none)"))
@@ -237,7 +248,7 @@ def cmd_shapes(ds, args):
     da = masked(ds, da, args.status)
     color = None
     if args.color:
-        color = masked(ds, require_var(ds, args.color), args.status)
+        color = masked(ds, color_source(ds, args.color, args.status), args.status)
     # Shapes: --sel only (the other axes stay, all their points are drawn).
     keep = [a for a in axes if a not in sel]
     da, desc = select(ds, da, sel, keep=keep)
@@ -293,9 +304,14 @@ def cmd_stiffness(ds, args):
         da, desc = select(ds, da, parse_sel(args.sel), keep=(x,))
         for i, ax in enumerate(axs):
             k = da.isel({xyz_dim: i}).values
-            ok = np.isfinite(k)  # failed points are left out; the line joins the converged ones
+            # Failed points (NaN) are left out and the line joins the others; +inf is a rigid
+            # direction (e.g. k_z of a straight VCM segment), not a failure: it is not drawn
+            # and the legend says how many there are.
+            ok = np.isfinite(k)
+            failed, rigid = int(np.isnan(k).sum()), int(np.isposinf(k).sum())
+            notes = (["%d failed" % failed] if failed else []) + (["%d rigid (inf)" % rigid] if rigid else [])
             ax.plot(ds[x].values[ok], k[ok], style, color="C%d" % i, marker="o", ms=3,
-                    label="%s (%d failed)" % (model, int((~ok).sum())) if (~ok).any() else model)
+                    label="%s (%s)" % (model, ", ".join(notes)) if notes else model)
     units = first.attrs.get("units", "")
     for i, ax in enumerate(axs):
         ax.set_title("$k_%s$" % comps[i])
@@ -322,7 +338,7 @@ def cmd_workspace(ds, args):
     pts = points_xyz(da, xyz_dim)
     cvals = None
     if args.color:
-        c = masked(ds, require_var(ds, args.color), args.status)
+        c = masked(ds, color_source(ds, args.color, args.status), args.status)
         c, _ = select(ds, c, sel, keep=axes)
         if set(c.dims) - set(axes):
             raise PlotError("--color '%s' must be one value per point; it has dimensions %s" % (args.color, ", ".join(c.dims)))
@@ -376,7 +392,7 @@ def build_parser():
     s = sub.add_parser("shapes", parents=[common], help="backbone shapes as 3-D polylines")
     s.add_argument("--var", default="shape", help="shapes variable [..., sample, xyz] (default: shape)")
     s.add_argument("--max", type=int, default=60, help="draw at most this many shapes (evenly spaced)")
-    s.add_argument("--color", default=None, help="colour shapes by a per-point variable (e.g. tip_discrepancy)")
+    s.add_argument("--color", default=None, help="colour shapes by a per-point variable or a grid axis (e.g. tip_discrepancy, theta1)")
 
     k = sub.add_parser("stiffness", parents=[common], help="directional stiffness k_x, k_y, k_z against an axis")
     k.add_argument("--x", required=True, help="axis along x")
@@ -387,7 +403,7 @@ def build_parser():
 
     w = sub.add_parser("workspace", parents=[common], help="3-D cloud of tip positions")
     w.add_argument("--var", default="tip_position", help="tip positions [..., xyz] (default: tip_position)")
-    w.add_argument("--color", default="tip_discrepancy", help="colour by a per-point variable ('' for none)")
+    w.add_argument("--color", default="tip_discrepancy", help="colour by a per-point variable or a grid axis ('' for none)")
     w.add_argument("--max", type=int, default=0, help="draw at most this many points (0: all)")
     return p
 
@@ -402,7 +418,8 @@ def main(argv=None):
     try:
         ds = open_study(args.file)
         with ds:
-            if args.command == "workspace" and args.color and args.color not in ds.data_vars:
+            if args.command == "workspace" and args.color and args.color not in ds.data_vars \
+                    and args.color not in grid_axes(ds):
                 if args.color == "tip_discrepancy":  # the default: fall back quietly
                     args.color = args.status if args.status in ds.data_vars else None
             fig = COMMANDS[args.command](ds, args)
