@@ -26,6 +26,7 @@
 #include <sstream>
 #include <thread>
 
+#include "vcmap/version.hpp"
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
 #include "core/config.hpp"
@@ -238,6 +239,7 @@ struct RunFlags {
   bool resume = false;
   double flush_interval = 5.0;
   double progress_interval = 5.0;
+  int deflate = 4;
 };
 
 std::string shell_quote(const std::string& s) {
@@ -286,6 +288,7 @@ int run_study(const RunFlags& f, const std::string& command_line) {
 
   out::WriterOptions wo;
   wo.force = f.force;
+  wo.deflate_level = f.deflate;
   wo.flush_interval = std::chrono::duration<double>(f.flush_interval);
   wo.resume_must_match = {"config_yaml", "robot_yaml", "solver_options"};
   const std::string resume_cmd =
@@ -335,21 +338,32 @@ int run_study(const RunFlags& f, const std::string& command_line) {
   eo.threads = threads;
 
   grid::RunSummary sum;
-  std::vector<out::ConstBuffer> views;
+  double write_seconds = 0;  // time the calling thread spends in the writer (I/O only)
+  // Workers compress their rows (shuffle + deflate, exactly as HDF5's filters would);
+  // the calling thread only writes the finished chunks.
+  const out::StudySchema& wschema = writer->schema();
+  const out::WriterOptions& wopts = writer->options();
+  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
+    thread_local std::vector<out::ConstBuffer> views;
+    views.clear();
+    for (const grid::RowResult::Column& c : r.columns) {
+      switch (c.type) {
+        case grid::ValueType::f64: views.emplace_back(std::span<const double>(c.f64)); break;
+        case grid::ValueType::u8: views.emplace_back(std::span<const std::uint8_t>(c.u8)); break;
+        case grid::ValueType::i32: views.emplace_back(std::span<const std::int32_t>(c.i32)); break;
+      }
+    }
+    out::StudyWriter::encode_row(wschema, wopts, std::span<const out::ConstBuffer>(views), &r.encoded,
+                                 &r.encode_scratch);
+  };
   {
     SignalGuard guard;
     sum = engine.run(
         rows, eo,
         [&](const grid::RowResult& r) {
-          views.clear();
-          for (const grid::RowResult::Column& c : r.columns) {
-            switch (c.type) {
-              case grid::ValueType::f64: views.emplace_back(std::span<const double>(c.f64)); break;
-              case grid::ValueType::u8: views.emplace_back(std::span<const std::uint8_t>(c.u8)); break;
-              case grid::ValueType::i32: views.emplace_back(std::span<const std::int32_t>(c.i32)); break;
-            }
-          }
-          writer->write_row(r.row, std::span<const out::ConstBuffer>(views));
+          const auto w0 = std::chrono::steady_clock::now();
+          writer->write_encoded_row(r.row, r.encoded);
+          write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
         },
         [&](const grid::Progress& p) { printer.update(p); }, &g_stop);
     printer.finish();
@@ -381,6 +395,7 @@ int run_study(const RunFlags& f, const std::string& command_line) {
   const out::Attributes end = {
       {"end_time", iso_time_now()},
       {"wall_time_seconds", sum.wall_seconds},
+      {"write_time_seconds", write_seconds},
   };
   const fs::path final_path = writer->finalize(end);
   std::string xmf;
@@ -393,6 +408,10 @@ int run_study(const RunFlags& f, const std::string& command_line) {
     std::cerr << "done: " << sum.points_done << " points";
     if (f.resume) std::cerr << " (resumed)";
     std::cerr << ", failures: " << failures() << ", wall time " << rate << "\n";
+    char wr[160];
+    std::snprintf(wr, sizeof wr, "writer: %.2f s in the writer on the calling thread, %.1f %% of the wall time",
+                  write_seconds, sum.wall_seconds > 0 ? 100 * write_seconds / sum.wall_seconds : 0.0);
+    std::cerr << wr << "\n";
   }
   std::cout << "wrote " << final_path.string();
   if (!xmf.empty()) std::cout << " (ParaView: " << xmf << ")";
@@ -421,6 +440,10 @@ Runner register_run(CLI::App& app) {
   sub->add_option("--flush-interval", f->flush_interval,
                   "Flush the file at least this often [s] (default 5; a kill loses at most this much)")
       ->check(CLI::Range(0.0, 3600.0));
+  sub->add_option("--deflate", f->deflate,
+                  "Deflate level of the datasets, 0 (shuffle only, fastest) to 9 (default 4); "
+                  "the data read back is the same")
+      ->check(CLI::Range(0, 9));
   sub->add_option("--progress-interval", f->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal (default 5)")
       ->check(CLI::Range(0.0, 3600.0));

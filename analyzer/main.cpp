@@ -2,6 +2,7 @@
 #include <iostream>
 #include <vector>
 
+#include "vcmap/version.hpp"
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
 #include "core/robot.hpp"

@@ -7,6 +7,9 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/embedded.hpp.in ${VCMAP_EMBED_DIR}/vc
 add_library(vcmap_core STATIC ${VCMAP_CORE_SOURCES})
 target_include_directories(vcmap_core PUBLIC ${CMAKE_SOURCE_DIR} ${VCMAP_EMBED_DIR})
 target_link_libraries(vcmap_core PUBLIC Eigen3::Eigen yaml-cpp)
-target_compile_definitions(vcmap_core PUBLIC VCMAP_VERSION="${PROJECT_VERSION}"
-                           VCMAP_GIT_REVISION="${VCMAP_GIT_REVISION}")
+# Version and revision live in a generated header that only the files printing them
+# include (a define on the target would rebuild everything after each commit); file()
+# rewrites it only when its content changes.
+file(CONFIGURE OUTPUT ${VCMAP_EMBED_DIR}/vcmap/version.hpp
+     CONTENT "#pragma once\n#define VCMAP_VERSION \"${PROJECT_VERSION}\"\n#define VCMAP_GIT_REVISION \"${VCMAP_GIT_REVISION}\"\n")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/configs/paper_robot.yaml)

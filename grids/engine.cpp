@@ -805,6 +805,7 @@ RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions
     try {
       std::unique_ptr<RowResult> res = pool.take();
       solve_row(r, w, res.get());
+      if (options.encode) options.encode(*res);
       queue.push(std::move(res));  // false only after a sink error: the row is dropped
     } catch (...) {
       std::lock_guard<std::mutex> lock(error_mutex);

@@ -105,6 +105,10 @@ struct RowResult {
   std::size_t row = 0;                     ///< flat C-order index over the leading axes
   std::vector<Column> columns;             ///< in OutputLayout::variables order
   std::array<std::size_t, 4> status_counts{};  ///< points by SolveStatus value
+  /// Bytes attached by EngineOptions::encode on the worker (e.g. the row's compressed
+  /// chunks, one per column), and its work buffer. Empty without an encoder.
+  std::vector<std::vector<unsigned char>> encoded;
+  std::vector<unsigned char> encode_scratch;
   /// Sizes the columns for `layout` and fills them with fill values.
   void reset(const OutputLayout& layout, std::size_t row_length);
 };
@@ -113,6 +117,10 @@ struct EngineOptions {
   Backend backend = Backend::tbb;
   int threads = 0;             ///< worker threads; 0 = hardware concurrency
   std::size_t queue_rows = 0;  ///< capacity of the row queue; 0 = 2 x threads + 2
+  /// Called on the worker thread for each finished row before it is queued for the sink
+  /// (e.g. to compress it, so that the single sink thread only does I/O). May throw: the
+  /// run then stops like on a sink error.
+  std::function<void(RowResult&)> encode;
 };
 
 /// Reported to the progress callback (on the calling thread) after each row and about

@@ -3,10 +3,12 @@
 #include <fcntl.h>
 #include <hdf5_hl.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <cerrno>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -988,6 +990,76 @@ void StudyWriter::write_row(std::size_t row, std::span<const ConstBuffer> buffer
   const bool by_time = std::chrono::steady_clock::now() - m.last_flush >= m.options.flush_interval;
   if (by_rows || by_time) m.flush();
 }
+
+void StudyWriter::encode_row(const StudySchema& schema, const WriterOptions& options,
+                             std::span<const ConstBuffer> buffers,
+                             std::vector<std::vector<unsigned char>>* chunks, std::vector<unsigned char>* scratch) {
+  static_assert(std::endian::native == std::endian::little,
+                "encoded rows are stored as-is: the file types are little-endian");
+  if (buffers.size() != schema.variables.size())
+    throw OutputError("encode_row got " + std::to_string(buffers.size()) + " buffers for " +
+                      std::to_string(schema.variables.size()) + " variables");
+  chunks->resize(buffers.size());
+  for (std::size_t vi = 0; vi < buffers.size(); ++vi) {
+    const Variable& v = schema.variables[vi];
+    const std::size_t count = schema.row_length() * schema.values_per_point(v);
+    if (buffers[vi].type != v.type || buffers[vi].count != count)
+      throw OutputError("encode_row: buffer for variable '" + v.name + "' holds " +
+                        std::to_string(buffers[vi].count) + " " + type_name(buffers[vi].type) + " values; expected " +
+                        std::to_string(count) + " " + type_name(v.type));
+    const std::size_t esize = type_size(v.type), nbytes = count * esize;
+    const auto* src = static_cast<const unsigned char*>(buffers[vi].data);
+    // HDF5's shuffle filter: byte b of element i goes to b * count + i (elements > 1 byte).
+    if (options.shuffle && esize > 1 && count > 1) {
+      scratch->resize(nbytes);
+      unsigned char* d = scratch->data();
+      for (std::size_t b = 0; b < esize; ++b)
+        for (std::size_t i = 0; i < count; ++i) d[b * count + i] = src[i * esize + b];
+      src = d;
+    }
+    std::vector<unsigned char>& dst = (*chunks)[vi];
+    if (options.deflate_level > 0) {
+      // HDF5's deflate filter: one zlib stream (compress2) at the dataset's level.
+      uLongf len = compressBound(static_cast<uLong>(nbytes));
+      dst.resize(len);
+      const int rc = compress2(dst.data(), &len, src, static_cast<uLong>(nbytes), options.deflate_level);
+      if (rc != Z_OK) throw OutputError("encode_row: zlib compress2 failed (code " + std::to_string(rc) + ")");
+      dst.resize(len);
+    } else {
+      dst.assign(src, src + nbytes);
+    }
+  }
+}
+
+void StudyWriter::write_encoded_row(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks) {
+  auto guard = h5::lock();
+  Impl& m = *impl_;
+  if (!m.file.valid()) throw OutputError("write_encoded_row on a closed writer of '" + m.partial_path.string() + "'");
+  if (row >= m.done.size())
+    throw OutputError("row " + std::to_string(row) + " out of range (" + std::to_string(m.done.size()) +
+                      " rows) for '" + m.partial_path.string() + "'");
+  if (chunks.size() != m.schema.variables.size())
+    throw OutputError("write_encoded_row got " + std::to_string(chunks.size()) + " chunks for " +
+                      std::to_string(m.schema.variables.size()) + " variables of '" + m.partial_path.string() + "'");
+  std::vector<hsize_t> offset;
+  for (std::size_t vi = 0; vi < chunks.size(); ++vi) {
+    offset.assign(m.var_dims[vi].size(), 0);
+    if (!m.done_dims.empty()) unravel(row, m.done_dims, offset.data());
+    check(H5Dwrite_chunk(m.vars[vi], H5P_DEFAULT, 0, offset.data(), chunks[vi].size(), chunks[vi].data()),
+          "writing row " + std::to_string(row), m.var_at(vi));
+  }
+  if (!m.done[row]) {
+    m.done[row] = 1;
+    ++m.n_done;
+  }
+  m.pending.push_back(row);
+  ++m.rows_since_flush;
+  const bool by_rows = m.options.flush_every_rows > 0 && m.rows_since_flush >= m.options.flush_every_rows;
+  const bool by_time = std::chrono::steady_clock::now() - m.last_flush >= m.options.flush_interval;
+  if (by_rows || by_time) m.flush();
+}
+
+const WriterOptions& StudyWriter::options() const { return impl_->options; }
 
 void StudyWriter::write_row(std::size_t row, const RowBuffer& buffers) {
   const std::vector<ConstBuffer> views = buffers.views();

@@ -212,6 +212,21 @@ class StudyWriter {
   void write_row(std::size_t row, std::span<const ConstBuffer> buffers);
   void write_row(std::size_t row, const RowBuffer& buffers);
 
+  /// Encodes a row as write_row would store it: for each variable (one chunk per row),
+  /// the bytes that HDF5's shuffle and deflate filters of this writer's options produce.
+  /// Thread-safe and free of HDF5 calls, so the engine's workers compress in parallel
+  /// and the single writing thread only does I/O (write_encoded_row). Buffers as for
+  /// write_row; `chunks` gets one byte string per variable, `scratch` is a work buffer
+  /// (reuse both per worker). Throws OutputError on a mismatch.
+  static void encode_row(const StudySchema& schema, const WriterOptions& options,
+                         std::span<const ConstBuffer> buffers, std::vector<std::vector<unsigned char>>* chunks,
+                         std::vector<unsigned char>* scratch);
+  /// Writes a row made by encode_row with this writer's schema() and options() (direct
+  /// chunk writes, H5Dwrite_chunk): the file then holds exactly what write_row would
+  /// have stored. Same done/flush semantics as write_row.
+  void write_encoded_row(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks);
+  const WriterOptions& options() const;
+
   /// Sets (or replaces) a global attribute now.
   void set_attribute(const std::string& name, const AttrValue& value);
 

@@ -406,6 +406,55 @@ TEST(H5Writer, SingleAxisStudy) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
 }
 
+/// Rows compressed off the writing thread (encode_row, the engine's workers) and written
+/// as raw chunks give files whose every dataset equals the write_row path's, for each
+/// filter combination, with unwritten rows still reading as fill values; a u8 and an i32
+/// variable cover the one-byte (no shuffle) and integer cases.
+TEST(H5Writer, EncodedRowsEqualWriteRow) {
+  TempDir dir;
+  const StudySchema s = synthetic_schema();
+  struct Filters {
+    bool shuffle;
+    int level;
+  };
+  for (const Filters f : {Filters{true, 4}, Filters{true, 0}, Filters{false, 6}, Filters{false, 0}, Filters{true, 9}}) {
+    WriterOptions o;
+    o.shuffle = f.shuffle;
+    o.deflate_level = f.level;
+    const std::string tag = std::to_string(f.shuffle) + "_" + std::to_string(f.level);
+    const fs::path a = dir / ("plain_" + tag + ".h5"), b = dir / ("encoded_" + tag + ".h5");
+    const std::set<std::size_t> skip = {2, 5};
+    write_rows(a, s, skip, o).finalize({}, true);
+    StudyWriter w = StudyWriter::create(b, s, o);
+    RowBuffer buf(s);
+    std::vector<std::vector<unsigned char>> chunks;
+    std::vector<unsigned char> scratch;
+    for (std::size_t r = 0; r < w.row_count(); ++r) {
+      if (skip.count(r)) continue;
+      fill_row(s, r, buf);
+      const std::vector<ConstBuffer> views = buf.views();
+      StudyWriter::encode_row(s, o, std::span<const ConstBuffer>(views), &chunks, &scratch);
+      ASSERT_EQ(chunks.size(), s.variables.size());
+      w.write_encoded_row(r, chunks);
+    }
+    w.finalize({}, true);
+    for (const Variable& v : s.variables) {
+      const ArrayData x = read_variable(a, v.name), y = read_variable(b, v.name);
+      ASSERT_EQ(x.shape, y.shape) << v.name;
+      ASSERT_EQ(x.values.size(), y.values.size()) << v.name;
+      EXPECT_EQ(std::memcmp(x.values.data(), y.values.data(), 8 * x.values.size()), 0) << v.name << " " << tag;
+    }
+    EXPECT_EQ(read_variable(a, kDoneName).values, read_variable(b, kDoneName).values) << tag;
+    EXPECT_EQ(read_state(b).rows_done, w.row_count() - skip.size());
+  }
+  // A buffer of the wrong size is refused before anything is written.
+  std::vector<ConstBuffer> bad;
+  std::vector<std::vector<unsigned char>> chunks;
+  std::vector<unsigned char> scratch;
+  EXPECT_THROW(StudyWriter::encode_row(s, WriterOptions{}, std::span<const ConstBuffer>(bad), &chunks, &scratch),
+               OutputError);
+}
+
 TEST(H5Writer, DrivenByADedicatedThread) {
   TempDir dir;
   const StudySchema s = synthetic_schema();
