@@ -34,6 +34,9 @@
 #include "grids/study.hpp"
 #include "outputs/study_writer.hpp"
 #include "outputs/xdmf.hpp"
+#ifdef VCMAP_MPI
+#include "analyzer/run_mpi.hpp"
+#endif
 
 namespace vcmap::cli {
 
@@ -240,6 +243,7 @@ struct RunFlags {
   double flush_interval = 5.0;
   double progress_interval = 5.0;
   int deflate = 4;
+  std::string distribution = "dynamic";  ///< MPI build only
 };
 
 std::string shell_quote(const std::string& s) {
@@ -294,6 +298,29 @@ int run_study(const RunFlags& f, const std::string& command_line) {
   const std::string resume_cmd =
       "vcmap run" + (embedded ? std::string() : " " + shell_quote(f.study)) + " -o " +
       shell_quote(output.string()) + " --resume";
+
+#ifdef VCMAP_MPI
+  if (launched_by_mpi()) {
+    MpiRunContext mc;
+    mc.study = &study;
+    mc.engine = &engine;
+    mc.schema = schema;
+    mc.writer_options = wo;
+    mc.output = output;
+    mc.resume = f.resume;
+    mc.force = f.force;
+    mc.quiet = f.quiet;
+    mc.threads = f.threads;
+    mc.backend = *backend;
+    mc.distribution = f.distribution;
+    mc.progress_interval = f.progress_interval;
+    mc.resume_cmd = resume_cmd;
+    mc.stop = &g_stop;
+    mc.signal = &g_signal;
+    SignalGuard guard;
+    return run_study_mpi(mc);
+  }
+#endif
 
   std::optional<out::StudyWriter> writer;
   std::vector<std::size_t> rows;
@@ -447,6 +474,11 @@ Runner register_run(CLI::App& app) {
   sub->add_option("--progress-interval", f->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal (default 5)")
       ->check(CLI::Range(0.0, 3600.0));
+#ifdef VCMAP_MPI
+  sub->add_option("--distribution", f->distribution,
+                  "Under mpirun: rows to ranks in static blocks, or dynamic (a shared counter; default)")
+      ->check(CLI::IsMember({"static", "dynamic"}));
+#endif
   return [sub, f]() -> int {
     if (!sub->parsed()) return -1;
     std::string cmd = "vcmap run";

@@ -18,5 +18,6 @@ Runner register_run(CLI::App& app);
 Runner register_validate(CLI::App& app);
 Runner register_info(CLI::App& app);
 Runner register_stiffness(CLI::App& app);
+Runner register_disks(CLI::App& app);
 
 }  // namespace vcmap::cli

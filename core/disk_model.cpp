@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/cc.hpp"
+#include "core/dual.hpp"
 
 namespace vcmap {
 namespace {
@@ -121,78 +122,153 @@ void make_scales(const DiskProblem& P, const Layout& lay, Eigen::VectorXd* xs,
   }
 }
 
-struct RodState {
-  V3 p, m;
-  M3 R;
-};
+template <class T>
+using Vec3 = Eigen::Matrix<T, 3, 1>;
+template <class T>
+using Mat3 = Eigen::Matrix<T, 3, 3>;
 
-inline void rod_rhs(const DiskRod& rod, const V3& n, const RodState& y, RodState* dy,
-                    double* uz) {
-  const V3 nb = y.R.transpose() * n, mb = y.R.transpose() * y.m;
-  const V3 v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
-  const V3 u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
-  dy->p = y.R * v;
-  dy->R = y.R * hat(u);
-  dy->m = -dy->p.cross(n);
-  if (uz) *uz = std::max(*uz, std::abs(u.z()));
+template <class T>
+Mat3<T> hat_t(const Vec3<T>& w) {
+  Mat3<T> H;
+  H << T(0), -w.z(), w.y(), w.z(), T(0), -w.x(), -w.y(), w.x(), T(0);
+  return H;
 }
 
-void rk4_span(const DiskRod& rod, const V3& n, double h, int steps, RodState* y, double* uz,
-              std::vector<V3>* nodes) {
-  RodState k1, k2, k3, k4, t;
+/// Rod state between disks; n is constant on a span (no distributed load).
+template <class T>
+struct RodState {
+  Vec3<T> p, m;
+  Mat3<T> R;
+};
+
+/// Cosserat rod (paper eq. 1-3) with the linear law v = K_E^-1 R^T n + e3,
+/// u = K_B^-1 R^T m. Templated so that Dual numbers give the exact derivative of RK4.
+template <class T>
+inline void rod_rhs(const DiskRod& rod, const Vec3<T>& n, const RodState<T>& y,
+                    RodState<T>* dy, double* uz) {
+  const Vec3<T> nb = y.R.transpose() * n, mb = y.R.transpose() * y.m;
+  const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
+  const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
+  dy->p = y.R * v;                // p' = R v
+  dy->R = y.R * hat_t<T>(u);      // R' = R hat(u)
+  dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = 0)
+  if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
+}
+
+template <class T>
+void rk4_span(const DiskRod& rod, const Vec3<T>& n, const T& h, int steps, RodState<T>* y,
+              double* uz, std::vector<V3>* nodes) {
+  RodState<T> k1, k2, k3, k4, t;
+  const T h2 = 0.5 * h, h6 = h / 6.0;
   for (int i = 0; i < steps; ++i) {
     rod_rhs(rod, n, *y, &k1, uz);
-    t.p = y->p + 0.5 * h * k1.p; t.R = y->R + 0.5 * h * k1.R; t.m = y->m + 0.5 * h * k1.m;
+    t.p = y->p + h2 * k1.p; t.R = y->R + h2 * k1.R; t.m = y->m + h2 * k1.m;
     rod_rhs(rod, n, t, &k2, nullptr);
-    t.p = y->p + 0.5 * h * k2.p; t.R = y->R + 0.5 * h * k2.R; t.m = y->m + 0.5 * h * k2.m;
+    t.p = y->p + h2 * k2.p; t.R = y->R + h2 * k2.R; t.m = y->m + h2 * k2.m;
     rod_rhs(rod, n, t, &k3, nullptr);
     t.p = y->p + h * k3.p; t.R = y->R + h * k3.R; t.m = y->m + h * k3.m;
     rod_rhs(rod, n, t, &k4, nullptr);
-    y->p += h / 6 * (k1.p + 2 * k2.p + 2 * k3.p + k4.p);
-    y->R += h / 6 * (k1.R + 2 * k2.R + 2 * k3.R + k4.R);
-    y->m += h / 6 * (k1.m + 2 * k2.m + 2 * k3.m + k4.m);
-    if (nodes) nodes->push_back(y->p);
+    y->p += h6 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p);
+    y->R += h6 * (k1.R + 2.0 * k2.R + 2.0 * k3.R + k4.R);
+    y->m += h6 * (k1.m + 2.0 * k2.m + 2.0 * k3.m + k4.m);
+    if (nodes) {
+      V3 pv;
+      for (int a = 0; a < 3; ++a) pv(a) = value_of(y->p(a));
+      nodes->push_back(pv);
+    }
   }
 }
 
-/// Integrates rod r from the base through its disks to its end with unknowns x.
-void trace_rod(const DiskProblem& P, const Layout& lay, int r, const Eigen::VectorXd& x,
-               bool record, RodTrace* T) {
+/// What the assembly needs from one rod: crossing points and tangents, end state.
+template <class T>
+struct TraceT {
+  std::vector<Vec3<T>> p, t;  // crossing point and tangent R e3 per passed disk
+  Vec3<T> p_end, n_end, m_end;
+  Mat3<T> R_end;
+  T ell;
+};
+
+/// Integrates rod r from the base through its disks to its end; `xr` points to the
+/// rod's block of unknowns (6 + 7 end_disk values, SI). Records RK4 nodes if asked.
+template <class T>
+void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, TraceT<T>* T_,
+                 double* max_uz, std::vector<V3>* nodes, std::vector<int>* span_start) {
   const DiskRod& rod = P.rods[r];
-  const int o = lay.rod_off[r];
   const M3 R0 = rotz(P.base_rotation);
-  RodState y{R0 * rod.r, x.segment<3>(o + 3), R0};
-  V3 n = x.segment<3>(o);
-  const double eps = (R0.transpose() * n).z() / rod.EA;
+  RodState<T> y;
+  y.p = (R0 * rod.r).template cast<T>();
+  y.R = R0.template cast<T>();
+  Vec3<T> n(xr[0], xr[1], xr[2]);
+  y.m = Vec3<T>(xr[3], xr[4], xr[5]);
+  const T eps = (R0.col(2).template cast<T>()).dot(n) / rod.EA;
   const double channel = rod.total_length - lay.free_len[r];
-  T->ell = rod.total_length - (channel - rod.displacement) / (1.0 + eps);
-  T->p.resize(rod.end_disk);
-  T->t.resize(rod.end_disk);
-  T->max_uz = 0;
-  T->nodes.clear();
-  T->span_start.clear();
-  if (record) T->nodes.push_back(y.p);
-  double prev = 0;
+  T_->ell = rod.total_length - T(channel - rod.displacement) / (1.0 + eps);
+  T_->p.resize(rod.end_disk);
+  T_->t.resize(rod.end_disk);
+  if (nodes) {
+    nodes->clear();
+    span_start->clear();
+    nodes->push_back(R0 * rod.r);
+  }
+  T prev(0.0);
   for (int k = 0; k <= rod.end_disk; ++k) {
-    const double sig = k < rod.end_disk ? x(o + 6 + 7 * k) : T->ell;
+    const T sig = k < rod.end_disk ? xr[6 + 7 * k] : T_->ell;
     const int steps = lay.spans[r][k];
-    if (record) T->span_start.push_back(static_cast<int>(T->nodes.size()) - 1);
-    rk4_span(rod, n, (sig - prev) / steps, steps, &y, &T->max_uz, record ? &T->nodes : nullptr);
+    if (nodes) span_start->push_back(static_cast<int>(nodes->size()) - 1);
+    rk4_span<T>(rod, n, (sig - prev) / double(steps), steps, &y, max_uz, nodes);
     prev = sig;
     if (k < rod.end_disk) {
-      const int b = o + 6 + 7 * k;
-      T->p[k] = y.p;
-      T->t[k] = y.R.col(2);
-      n -= x.segment<3>(b + 1);
-      y.m -= x.segment<3>(b + 4);
+      const T* b = xr + 6 + 7 * k;
+      T_->p[k] = y.p;
+      T_->t[k] = y.R.col(2);
+      n -= Vec3<T>(b[1], b[2], b[3]);   // n+ = n- - f (constraint force of the disk)
+      y.m -= Vec3<T>(b[4], b[5], b[6]); // m+ = m- - l
     }
   }
-  if (record) T->span_start.push_back(static_cast<int>(T->nodes.size()) - 1);
-  T->p_end = y.p;
-  T->R_end = y.R;
-  T->n_end = n;
-  T->m_end = y.m;
-  T->finite = y.p.allFinite() && y.R.allFinite() && y.m.allFinite() && std::isfinite(T->ell);
+  if (nodes) span_start->push_back(static_cast<int>(nodes->size()) - 1);
+  T_->p_end = y.p;
+  T_->R_end = y.R;
+  T_->n_end = n;
+  T_->m_end = y.m;
+}
+
+/// Integrates rod r with the double unknowns x.
+void trace_rod(const DiskProblem& P, const Layout& lay, int r, const Eigen::VectorXd& x,
+               bool record, RodTrace* T) {
+  TraceT<double> t;
+  T->max_uz = 0;
+  trace_rod_t<double>(P, lay, r, x.data() + lay.rod_off[r], &t, &T->max_uz,
+                      record ? &T->nodes : nullptr, record ? &T->span_start : nullptr);
+  T->p = std::move(t.p);
+  T->t = std::move(t.t);
+  T->p_end = t.p_end;
+  T->R_end = t.R_end;
+  T->n_end = t.n_end;
+  T->m_end = t.m_end;
+  T->ell = t.ell;
+  T->finite = T->p_end.allFinite() && T->R_end.allFinite() && T->m_end.allFinite() &&
+              std::isfinite(T->ell);
+}
+
+/// Value plus h times derivative k of a dual trace (for the linearised assembly).
+template <int K>
+void shifted_trace(const TraceT<Dual<K>>& D, int k, double h, RodTrace* T) {
+  auto sh3 = [&](const Vec3<Dual<K>>& a) {
+    V3 v;
+    for (int i = 0; i < 3; ++i) v(i) = a(i).v + h * a(i).d[k];
+    return v;
+  };
+  T->p.resize(D.p.size());
+  T->t.resize(D.t.size());
+  for (std::size_t i = 0; i < D.p.size(); ++i) {
+    T->p[i] = sh3(D.p[i]);
+    T->t[i] = sh3(D.t[i]);
+  }
+  T->p_end = sh3(D.p_end);
+  T->n_end = sh3(D.n_end);
+  T->m_end = sh3(D.m_end);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) T->R_end(i, j) = D.R_end(i, j).v + h * D.R_end(i, j).d[k];
 }
 
 struct Frames {
@@ -297,6 +373,17 @@ void initial_guess(const DiskProblem& P, const Layout& lay, const FkSolution* vc
     // phys_end = (L_all (1 + eps) - channel + q): solve for eps.
     double eps = (cum[rod.end_disk] + channel - rod.displacement) / rod.total_length - 1.0;
     if (!vcm) eps = 0;
+    // Better: the VCM's own rod strain (MODEL.md eq. 14), eps = (r x e3) . mu_k; the
+    // geometric estimate above is off by more than the strain itself (axially stiff rods).
+    if (vcm) {
+      std::vector<int> ends;
+      for (const DiskRod& other : P.rods) ends.push_back(other.end_disk);
+      std::sort(ends.begin(), ends.end());
+      ends.erase(std::unique(ends.begin(), ends.end()), ends.end());
+      const int seg = static_cast<int>(std::lower_bound(ends.begin(), ends.end(), rod.end_disk) - ends.begin());
+      if (seg < static_cast<int>(vcm->mu.size()))
+        eps = rod.r.y() * vcm->mu[seg].x() - rod.r.x() * vcm->mu[seg].y();
+    }
     V3 n0 = R0 * V3(0, 0, rod.EA * eps);
     V3 m0 = V3::Zero();
     if (vcm) {
@@ -346,69 +433,92 @@ struct Newton {
     return rsc->lpNorm<Eigen::Infinity>();
   }
 
-  // Scaled Jacobian d r_s / d z by structured forward differences.
-  void jacobian(const Eigen::VectorXd& x, const std::vector<RodTrace>& T,
-                const Eigen::VectorXd& r0, Eigen::MatrixXd* J) {
+  // Scaled Jacobian d r_s / d z. Rod columns: the exact derivative of the RK4 traces by
+  // forward-mode AD (kDirs columns per integration), pushed through the assembly by a
+  // central difference, which is exact here because the assembly is at most bilinear in
+  // (unknown, trace) (p_end x n_end, (p - p_d) x f). Disk and link columns need no
+  // integration: central differences of the assembly with step fd_step.
+  void jacobian(const Eigen::VectorXd& x, const std::vector<RodTrace>& T, Eigen::MatrixXd* J) {
+    constexpr int kDirs = 8;
+    using D = Dual<kDirs>;
+    constexpr double h = 1e-4;  // any h is exact for a quadratic; this one limits roundoff
     J->resize(lay.n, lay.n);
-    std::vector<RodTrace> Tp = T;
-    Eigen::VectorXd xp = x, r;
-    auto column = [&](int i) {
-      // Force-type unknowns (scale != L and != 1) move the positions only weakly (the
-      // rods are axially stiff): a larger step keeps their columns accurate.
-      const bool force_like = xs(i) != lay.L && xs(i) != 1.0;
-      const double h = (force_like ? opt.fd_step * 100 : opt.fd_step) *
-                       std::max(1.0, std::abs(x(i) / xs(i)));
-      xp(i) = x(i) + h * xs(i);
-      return h;
-    };
+    std::vector<RodTrace> Tp = T, Tm = T;
+    Eigen::VectorXd xp = x, xm = x, rp, rm;
+    std::vector<D> xb;
+    TraceT<D> td;
     for (std::size_t rr = 0; rr < P.rods.size(); ++rr) {
       const int o = lay.rod_off[rr];
       const int cnt = 6 + 7 * P.rods[rr].end_disk;
-      for (int i = o; i < o + cnt; ++i) {
-        const double h = column(i);
-        trace_rod(P, lay, static_cast<int>(rr), xp, false, &Tp[rr]);
-        assemble(P, lay, F, xp, Tp, &r);
-        J->col(i) = (r.cwiseQuotient(rs) - r0) / h;
-        xp(i) = x(i);
+      xb.assign(cnt, D());
+      for (int c0 = 0; c0 < cnt; c0 += kDirs) {
+        for (int j = 0; j < cnt; ++j) xb[j] = D(x(o + j));
+        const int nd = std::min(kDirs, cnt - c0);
+        for (int k = 0; k < nd; ++k) xb[c0 + k].d[k] = xs(o + c0 + k);
+        trace_rod_t<D>(P, lay, static_cast<int>(rr), xb.data(), &td, nullptr, nullptr, nullptr);
+        ++integrations;
+        for (int k = 0; k < nd; ++k) {
+          const int i = o + c0 + k;
+          shifted_trace(td, k, h, &Tp[rr]);
+          shifted_trace(td, k, -h, &Tm[rr]);
+          xp(i) = x(i) + h * xs(i);
+          xm(i) = x(i) - h * xs(i);
+          assemble(P, lay, F, xp, Tp, &rp);
+          assemble(P, lay, F, xm, Tm, &rm);
+          J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * h);
+          xp(i) = xm(i) = x(i);
+        }
       }
-      Tp[rr] = T[rr];
-      integrations += cnt;
+      Tp[rr] = Tm[rr] = T[rr];
     }
     for (int i = lay.disk_off; i < lay.n; ++i) {
-      const double h = column(i);
-      assemble(P, lay, F, xp, T, &r);
-      J->col(i) = (r.cwiseQuotient(rs) - r0) / h;
-      xp(i) = x(i);
+      const double hd = opt.fd_step * std::max(1.0, std::abs(x(i) / xs(i)));
+      xp(i) = x(i) + hd * xs(i);
+      xm(i) = x(i) - hd * xs(i);
+      assemble(P, lay, F, xp, T, &rp);
+      assemble(P, lay, F, xm, T, &rm);
+      J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * hd);
+      xp(i) = xm(i) = x(i);
     }
     ++jacobians;
   }
 
-  // Damped Newton from x; returns the final inf norm.
-  double solve(Eigen::VectorXd* x, double* initial) {
+  // Damped Newton from x with Deuflhard's natural monotonicity test (affine covariant):
+  // a step of length a is accepted when the simplified correction |J^-1 r(x + a dz)| is
+  // below (1 - a/4) |dz|. The scaled residual norm is not a usable merit function here:
+  // the axial rod forces are 1e5 times stiffer than bending, so good Newton steps often
+  // raise it for one iteration. Returns the final max |r|/scale (inf if non-finite).
+  double solve(Eigen::VectorXd* x, double* initial, int max_iterations) {
     std::vector<RodTrace> T, Tt;
     Eigen::VectorXd r, rt, xt;
     double nr = eval(*x, &T, &r);
     if (initial) *initial = nr;
     Eigen::MatrixXd J;
-    for (int it = 0; it < opt.max_iterations && nr > opt.tolerance && std::isfinite(nr); ++it) {
+    double a = 1.0;
+    for (int it = 0; it < max_iterations && nr > opt.tolerance && std::isfinite(nr); ++it) {
       ++iterations;
-      jacobian(*x, T, r, &J);
-      Eigen::PartialPivLU<Eigen::MatrixXd> lu(J);
+      jacobian(*x, T, &J);
+      const Eigen::PartialPivLU<Eigen::MatrixXd> lu(J);
       const Eigen::VectorXd dz = lu.solve(-r);
       if (!dz.allFinite()) return INFINITY;
-      double alpha = 1.0, ntrial = INFINITY;
-      const double merit = r.squaredNorm();
-      for (int ls = 0; ls < 12; ++ls, alpha *= 0.5) {
-        xt = *x + alpha * dz.cwiseProduct(xs);
-        ntrial = eval(xt, &Tt, &rt);
-        if (std::isfinite(ntrial) && rt.squaredNorm() < (1 - 1e-4 * alpha) * merit) break;
-        ntrial = INFINITY;
+      const double ndz = dz.norm();
+      a = std::min(1.0, 2 * a);
+      bool accepted = false;
+      for (; a >= 1.0 / 1024; a *= 0.5) {
+        xt = *x + a * dz.cwiseProduct(xs);
+        const double nt = eval(xt, &Tt, &rt);
+        if (!std::isfinite(nt)) continue;
+        const double theta = lu.solve(-rt).norm() / ndz;
+        if (nt <= opt.tolerance || theta <= 1 - a / 4) {
+          accepted = true;
+          nr = nt;
+          break;
+        }
       }
-      if (!std::isfinite(ntrial)) return nr;  // no descent: give up at this level
+      if (!accepted) return nr;  // no acceptable step: give up at this level
       *x = xt;
       T.swap(Tt);
       r.swap(rt);
-      nr = ntrial;
     }
     return nr;
   }
@@ -647,38 +757,75 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   Frames F;
   Eigen::VectorXd x;
   initial_guess(problem, lay, use_vcm ? vcm_guess : nullptr, vdisks, &F, &x);
-  double initial = -1, nr = INFINITY;
-  int total_iter = 0, total_int = 0, total_jac = 0, steps_used = 1;
-  // Continuation: 1 step (full problem), then 2, 4, ... ramp steps from the straight state.
-  for (int steps = 1; steps <= options.max_continuation_steps; steps *= 2) {
-    steps_used = steps;
-    Eigen::VectorXd xc;
-    Frames Fc = F;
-    if (steps == 1) {
-      xc = x;
-    } else {
-      initial_guess(problem, lay, nullptr, {}, &Fc, &xc);
+  double initial = -1, nr = INFINITY, t_reached = 0;
+  int total_iter = 0, total_int = 0, total_jac = 0, steps_used = 0, rejected = 0;
+  // Every ramp state meets options.tolerance: looser intermediate states (1e-4) made the
+  // secant predictor worse and doubled the rejected steps at 60-90 deg.
+  auto run = [&](const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it,
+                 int* iters, const DiskOptions& o) {
+    Newton nw{Q, lay, Fr, o, {}, {}};
+    make_scales(Q, lay, &nw.xs, &nw.rs);
+    double init;
+    const double res = nw.solve(xv, &init, max_it);
+    if (initial < 0) initial = init;
+    total_iter += nw.iterations;
+    total_int += nw.integrations;
+    total_jac += nw.jacobians;
+    *iters = nw.iterations;
+    return res;
+  };
+  bool done = false, from_vcm = false;
+  if (use_vcm) {
+    // 1. Newton from the VCM shape: enough for small bends and loads.
+    Eigen::VectorXd xv = x;
+    int it = 0;
+    nr = run(problem, F, &xv, std::min(options.max_iterations, 8), &it, options);
+    if (nr <= options.tolerance) {
+      x = xv;
+      done = from_vcm = true;
+      t_reached = 1;
     }
-    bool ok = true;
-    for (int k = 1; k <= steps; ++k) {
-      const DiskProblem Q = steps == 1 ? problem : scaled_problem(problem, double(k) / steps);
-      Newton nw{Q, lay, Fc, options, {}, {}};
-      make_scales(Q, lay, &nw.xs, &nw.rs);
-      double init;
-      nr = nw.solve(&xc, &init);
-      if (initial < 0) initial = init;
-      total_iter += nw.iterations;
-      total_int += nw.integrations;
-      total_jac += nw.jacobians;
-      if (!(nr <= options.tolerance)) {
-        ok = false;
-        break;
+  }
+  if (!done) {
+    // 2. Continuation in actuation and loads together, from the straight unloaded state:
+    // t = 0 .. 1 scales every rod displacement and external load; each step starts from
+    // the secant predictor of the last two solutions; the step halves when Newton fails
+    // and doubles after a quick convergence.
+    constexpr int kStepIterations = 10;
+    Frames Fc;
+    Eigen::VectorXd xc, xprev, xg;
+    initial_guess(problem, lay, nullptr, {}, &Fc, &xc);
+    xprev = xc;
+    double t = 0, tprev = 0, dt = 0.25;
+    for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
+      const double tn = std::min(1.0, t + dt);
+      xg = t > 0 ? Eigen::VectorXd(xc + (xc - xprev) * ((tn - t) / (t - tprev))) : xc;
+      int it = 0;
+      const double res = run(scaled_problem(problem, tn), Fc, &xg,
+                             std::min(options.max_iterations, kStepIterations), &it, options);
+      if (res <= options.tolerance) {
+        xprev.swap(xc);
+        xc.swap(xg);
+        tprev = t;
+        t = tn;
+        ++steps_used;
+        if (it <= 4) dt *= 2;
+        nr = res;
+      } else {
+        dt *= 0.5;
+        ++rejected;
+        if (t == 0) nr = res;
       }
     }
-    if (ok) {
+    t_reached = t;
+    if (t >= 1) {
       x = xc;
       F = Fc;
-      break;
+      done = true;
+    } else if (t > 0 || !use_vcm) {
+      x = xc;  // the last converged state of the ramp, reported with its status
+      F = Fc;
+      nr = INFINITY;
     }
   }
   S.summary.iterations = total_iter;
@@ -687,16 +834,22 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   S.summary.initial_residual = initial;
   S.summary.residual = nr;
   std::ostringstream msg;
-  if (nr <= options.tolerance) {
+  if (done) {
     S.summary.status = SolveStatus::converged;
     msg << "converged: |r|/scale = " << nr << " <= " << options.tolerance << " after "
-        << total_iter << " Newton iterations (" << steps_used << " continuation step"
-        << (steps_used > 1 ? "s" : "") << ", " << lay.n << " unknowns)";
-  } else if (std::isfinite(nr)) {
+        << total_iter << " Newton iterations (";
+    if (from_vcm)
+      msg << "from the VCM shape";
+    else
+      msg << steps_used << " continuation step" << (steps_used > 1 ? "s" : "") << ", "
+          << rejected << " rejected";
+    msg << ", " << lay.n << " unknowns)";
+  } else if (t_reached > 0 || std::isfinite(nr)) {
     S.summary.status = SolveStatus::max_iterations;
-    msg << "not converged: |r|/scale = " << nr << " > " << options.tolerance << " after "
-        << total_iter << " Newton iterations with up to " << options.max_continuation_steps
-        << " continuation steps";
+    msg << "not converged: the actuation/load ramp stopped at t = " << t_reached << " ("
+        << steps_used << " steps accepted, " << rejected << " rejected, "
+        << options.max_continuation_steps << " allowed) after " << total_iter
+        << " Newton iterations";
   } else {
     S.summary.status = SolveStatus::diverged;
     msg << "diverged: non-finite residual";
@@ -713,6 +866,7 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
     Eigen::VectorXd res;
     assemble(problem, lay, F, x, T, &res);
     S.residual = res.cwiseQuotient(rs);
+    if (!done) S.summary.residual = S.residual.lpNorm<Eigen::Infinity>();
   }
   return S;
 }

@@ -38,11 +38,20 @@
 // relative to the initial guess); per link its tension (1). Residuals: per crossing the
 // hole position (3), tangent alignment (2), no axial force (1), no spin moment (1); per
 // rod end the clamp (6); per disk its force and moment balance (6); per link its length
-// (1). Between disks each rod is integrated with RK4 on a fixed grid. The Jacobian is
-// obtained by forward differences that exploit the structure (a rod unknown changes
-// only that rod's integration; disk and link unknowns need no integration), and the
-// Newton step by a dense LU with backtracking on the scaled residual. The initial guess
-// is the VCM solution; if Newton fails, load and actuation are ramped (continuation).
+// (1). Between disks each rod is integrated with RK4 on a fixed grid.
+//
+// Solver. The Jacobian is exact: the rod columns by forward-mode AD (core/dual.hpp)
+// through the same RK4 traces (one integration of a rod gives 8 columns), the disk and
+// link columns, which need no integration, by central differences of the assembly. The
+// problem is stiff (axial rod stiffness EA/L is about 1e5 times the bending stiffness
+// EI/L^3 of the Fig. 8 rods): forward differences were not accurate enough beyond about
+// 60 deg, and the scaled residual norm is no usable merit function, since good Newton
+// steps often raise it. Newton steps are therefore damped by Deuflhard's natural
+// monotonicity test (affine covariant: accept a step length a when the simplified
+// correction |J^-1 r(x + a dz)| <= (1 - a/4) |dz|), solved by a dense LU. First Newton from
+// the VCM shape (when given; rod axial forces from the VCM's mu, eq. 14); if that fails, continuation in actuation and loads together
+// from the straight unloaded state, t = 0..1, with a secant predictor and an adaptive step
+// (halved when Newton fails, doubled after a quick convergence). The result is a status.
 #pragma once
 
 #include <Eigen/Core>
@@ -101,9 +110,14 @@ struct DiskOptions {
   /// Stop when max_k |r_k| / scale_k <= tolerance; scales: positions by L (the tip
   /// disk's station), angles in rad, forces by EI/L^2, moments by EI/L (EI of rod 0).
   double tolerance = 1e-6;
-  int max_iterations = 40;       ///< Newton iterations per continuation step
-  int max_continuation_steps = 16;  ///< largest number of load/actuation ramp steps tried
-  double fd_step = 1e-7;         ///< relative forward-difference step on scaled unknowns
+  /// Newton iteration cap: min(max_iterations, 8) from the VCM guess and
+  /// min(max_iterations, 10) per continuation step
+  int max_iterations = 40;
+  /// Largest number of continuation steps tried (accepted or rejected) on the ramp
+  int max_continuation_steps = 400;
+  /// Central-difference step on the scaled disk and link unknowns (relative); the rod
+  /// columns are exact (AD)
+  double fd_step = 1e-6;
   bool IsValid(std::string* error) const;
 };
 

@@ -7,6 +7,13 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/default_study.hpp.in
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${CMAKE_SOURCE_DIR}/configs/studies/default.yaml)
 file(GLOB VCMAP_GRIDS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT VCMAP_MPI)
+  list(FILTER VCMAP_GRIDS_SOURCES EXCLUDE REGEX "/mpi_[^/]*\\.cpp$")
+endif()
 add_library(vcmap_grids STATIC ${VCMAP_GRIDS_SOURCES})
 target_include_directories(vcmap_grids PUBLIC ${VCMAP_GRIDS_EMBED_DIR})
 target_link_libraries(vcmap_grids PUBLIC vcmap_core TBB::tbb OpenMP::OpenMP_CXX Threads::Threads)
+if(VCMAP_MPI)
+  target_link_libraries(vcmap_grids PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(vcmap_grids PUBLIC VCMAP_MPI=1)
+endif()

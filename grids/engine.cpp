@@ -777,18 +777,48 @@ RunSummary Engine::run_all(const EngineOptions& options, const RowSink& sink,
 RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions& options,
                        const RowSink& sink, const ProgressFn& progress,
                        const std::atomic<bool>* stop) const {
-  using clock = std::chrono::steady_clock;
-  const auto t0 = clock::now();
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const std::size_t capacity = options.queue_rows > 0 ? options.queue_rows : 2 * threads + 2;
   for (std::size_t r : rows) {
     if (r >= study_.row_count()) {
       throw std::out_of_range("Engine::run: row " + std::to_string(r) + " >= row count " +
                               std::to_string(study_.row_count()));
     }
   }
+  return run_impl(&rows, nullptr, rows.size(), options, sink, progress, stop);
+}
+
+RunSummary Engine::run(const RowSource& next, std::size_t rows_hint, const EngineOptions& options,
+                       const RowSink& sink, const ProgressFn& progress,
+                       const std::atomic<bool>* stop) const {
+  return run_impl(nullptr, &next, rows_hint, options, sink, progress, stop);
+}
+
+RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSource* next,
+                            std::size_t rows_total, const EngineOptions& options, const RowSink& sink,
+                            const ProgressFn& progress, const std::atomic<bool>* stop) const {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const std::size_t capacity = options.queue_rows > 0 ? options.queue_rows : 2 * threads + 2;
+  static const std::vector<std::size_t> kNoRows;
+  const std::vector<std::size_t>& rows = rows_in ? *rows_in : kNoRows;
+  // Pull-based runs: the next row under a lock (the source need not be thread-safe).
+  std::mutex source_mutex;
+  bool source_done = false;
+  auto pull = [&]() -> std::optional<std::size_t> {
+    std::lock_guard<std::mutex> lock(source_mutex);
+    if (source_done) return std::nullopt;
+    std::optional<std::size_t> r = (*next)();
+    if (!r) {
+      source_done = true;
+    } else if (*r >= study_.row_count()) {
+      source_done = true;
+      throw std::out_of_range("Engine::run: row " + std::to_string(*r) + " >= row count " +
+                              std::to_string(study_.row_count()));
+    }
+    return r;
+  };
 
   BoundedQueue<std::unique_ptr<RowResult>> queue(capacity);
   RowPool pool;
@@ -821,6 +851,28 @@ RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions
         tbb::enumerable_thread_specific<Worker> workers(
             [&] { return Worker(base_robot_, base_scales); });
         arena.execute([&] {
+          if (next) {
+            // One long-lived task per thread, each pulling rows until the source ends.
+            tbb::parallel_for(
+                0, threads,
+                [&](int) {
+                  Worker& w = workers.local();
+                  while (!stopping()) {
+                    std::optional<std::size_t> r;
+                    try {
+                      r = pull();
+                    } catch (...) {
+                      std::lock_guard<std::mutex> lock(error_mutex);
+                      if (!worker_error) worker_error = std::current_exception();
+                      halt = true;
+                    }
+                    if (!r) break;
+                    do_row(*r, w);
+                  }
+                },
+                tbb::simple_partitioner());
+            return;
+          }
           tbb::parallel_for(
               tbb::blocked_range<std::size_t>(0, rows.size(), 1),
               [&](const tbb::blocked_range<std::size_t>& range) {
@@ -838,8 +890,23 @@ RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions
 #pragma omp parallel num_threads(threads)
         {
           Worker& w = workers[omp_get_thread_num()];
+          if (next) {
+            while (!stopping()) {
+              std::optional<std::size_t> r;
+              try {
+                r = pull();
+              } catch (...) {
+                std::lock_guard<std::mutex> lock(error_mutex);
+                if (!worker_error) worker_error = std::current_exception();
+                halt = true;
+              }
+              if (!r) break;
+              do_row(*r, w);
+            }
+          } else {
 #pragma omp for schedule(dynamic, 1)
-          for (long i = 0; i < count; ++i) do_row(rows[i], w);
+            for (long i = 0; i < count; ++i) do_row(rows[i], w);
+          }
         }
       }
     } catch (...) {
@@ -854,8 +921,8 @@ RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions
   sum.threads = threads;
   sum.backend = options.backend;
   Progress pr;
-  pr.rows_total = rows.size();
-  pr.points_total = rows.size() * study_.row_length();
+  pr.rows_total = rows_total;
+  pr.points_total = rows_total * study_.row_length();
   std::exception_ptr sink_error;
   while (true) {
     std::unique_ptr<RowResult> item;
@@ -890,7 +957,7 @@ RunSummary Engine::run(const std::vector<std::size_t>& rows, const EngineOptions
   sum.points_done = pr.points_done;
   sum.status_counts = pr.status_counts;
   sum.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
-  sum.interrupted = pr.rows_done < rows.size();
+  sum.interrupted = next ? !source_done : pr.rows_done < rows.size();
   sum.queue_high_water = queue.high_water();
   return sum;
 }

@@ -147,6 +147,10 @@ struct RunSummary {
 /// the run then stops (rows in flight are discarded) and run() rethrows.
 using RowSink = std::function<void(const RowResult&)>;
 using ProgressFn = std::function<void(const Progress&)>;
+/// Hands out the next row to compute, or nullopt when there are no more. Called by the
+/// worker threads one at a time (under the engine's lock), for pull-based (dynamic)
+/// distribution, e.g. rows claimed from a counter shared by MPI ranks.
+using RowSource = std::function<std::optional<std::size_t>()>;
 
 /// Evaluates a study. Immutable after construction; run() may be called repeatedly.
 class Engine {
@@ -181,6 +185,13 @@ class Engine {
                  const RowSink& sink, const ProgressFn& progress = {},
                  const std::atomic<bool>* stop = nullptr) const;
 
+  /// Like run(rows, ...), but the workers pull rows from `next` until it returns nullopt.
+  /// `rows_hint` is the expected number of rows (for Progress::rows_total only); rows
+  /// must be < study().row_count() (std::out_of_range otherwise, thrown by run()).
+  RunSummary run(const RowSource& next, std::size_t rows_hint, const EngineOptions& options,
+                 const RowSink& sink, const ProgressFn& progress = {},
+                 const std::atomic<bool>* stop = nullptr) const;
+
   /// Every row, 0 .. row_count() - 1.
   RunSummary run_all(const EngineOptions& options, const RowSink& sink,
                      const ProgressFn& progress = {},
@@ -198,6 +209,9 @@ class Engine {
 
  private:
   void solve_row(std::size_t row, Worker& w, RowResult* out) const;
+  RunSummary run_impl(const std::vector<std::size_t>* rows, const RowSource* next, std::size_t rows_total,
+                      const EngineOptions& options, const RowSink& sink, const ProgressFn& progress,
+                      const std::atomic<bool>* stop) const;
   std::size_t design_index(const std::vector<std::size_t>& idx) const;
   RobotSpec design_spec(const std::vector<std::size_t>& idx) const;
   void apply_conditions(const Robot& robot, const std::vector<std::size_t>& idx,

@@ -1,5 +1,8 @@
 # HDF5 writer/reader (thin RAII layer over the C API), XDMF sidecar. Depends on grids/core.
 file(GLOB VCMAP_OUTPUTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT VCMAP_MPI)
+  list(FILTER VCMAP_OUTPUTS_SOURCES EXCLUDE REGEX "/mpi_[^/]*\\.cpp$")
+endif()
 if(VCMAP_OUTPUTS_SOURCES)
   add_library(vcmap_outputs STATIC ${VCMAP_OUTPUTS_SOURCES})
   target_include_directories(vcmap_outputs PUBLIC ${HDF5_INCLUDE_DIRS})

@@ -2,6 +2,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB VCMAP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+if(NOT VCMAP_MPI)
+  list(FILTER VCMAP_TEST_SOURCES EXCLUDE REGEX "/mpi_[^/]*\\.cpp$")
+endif()
 foreach(src ${VCMAP_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -12,5 +15,12 @@ foreach(src ${VCMAP_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE VCMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                              VCMAP_BINARY_DIR="${CMAKE_BINARY_DIR}"
                              VCMAP_EXE="$<TARGET_FILE:vcmap>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  if(name MATCHES "^mpi_")
+    # MPI tests (label mpi): ctest --test-dir build-mpi -L mpi. They start mpirun
+    # themselves and set Open MPI's run-as-root variables for it only.
+    target_compile_definitions(${name} PRIVATE VCMAP_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS mpi)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
 endforeach()

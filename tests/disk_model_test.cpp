@@ -84,8 +84,11 @@ DiskComparison compare(const RobotSpec& spec, const Conditions& c, int disks) {
   FkOptions fo;
   fo.steps_per_region = 200;
   fo.tolerance = 1e-11;
-  EXPECT_TRUE(compare_disks_vcm(robot, c, DiskLayout{{disks}}, fo, DiskOptions{}, 41, &out, &err))
-      << err;
+  // RK4 step 0.8 mm along the rods (the default is L/96 = 0.4 mm): the tip moves by less
+  // than 1e-4 % of L, far below every discrepancy compared here, at half the cost.
+  DiskOptions dopt;
+  dopt.max_step = 0.8e-3;
+  EXPECT_TRUE(compare_disks_vcm(robot, c, DiskLayout{{disks}}, fo, dopt, 41, &out, &err)) << err;
   EXPECT_TRUE(out.ok()) << out.vcm.summary.message << " / " << out.disks.summary.message;
   return out;
 }
@@ -97,18 +100,23 @@ Conditions bend(double theta_deg, double delta_deg = 0) {
 }
 
 TEST(DiskModel, DenseDisksConvergeTowardsVcmForModerateBend) {
-  // No torsion, small curvature: a planar 30 deg bend with no load.
-  double prev = INFINITY;
-  double last = 0;
-  for (int disks : {1, 2, 4, 8}) {
+  // No torsion, small curvature: a planar 30 deg bend with no load. The VCM's continuous
+  // constraint (assumption 2) is the limit of ever denser disks, so the tip discrepancy
+  // must fall quickly as the spacing halves (measured: 4.2 %, 0.49 %, 0.030 %, i.e.
+  // about third order in the spacing) and the shapes must agree along the whole arc.
+  double prev = INFINITY, prev_shape = INFINITY;
+  for (int disks : {1, 2, 4}) {
     const DiskComparison c = compare(fig8_robot_spec(), bend(30, 20), disks);
+    ASSERT_TRUE(c.ok());
     std::printf("  %2d disks: tip discrepancy %.4f %% of L, max shape %.4f mm (%d unknowns)\n",
                 disks, c.tip_percent, c.shape_max * 1e3, c.disks.unknowns);
-    EXPECT_LT(c.tip_percent, prev) << disks << " disks";
+    EXPECT_LT(c.tip_percent, prev / 4) << disks << " disks";  // at least second order
+    EXPECT_LT(c.shape_max, prev_shape / 4) << disks << " disks";
+    EXPECT_LT(c.disks.max_torsion, 1e-6);  // planar: no torsion appears
     prev = c.tip_percent;
-    last = c.tip_percent;
+    prev_shape = c.shape_max;
   }
-  EXPECT_LT(last, 0.5);
+  EXPECT_LT(prev, 0.1);
 }
 
 TEST(DiskModel, EquilibriumOfEveryDiskAndOfTheWhole) {
@@ -117,11 +125,11 @@ TEST(DiskModel, EquilibriumOfEveryDiskAndOfTheWhole) {
   Conditions c = bend(60, 30);
   c.loads.tip_force = Eigen::Vector3d(0.02, -0.03, 0.01);
   c.loads.tip_moment = Eigen::Vector3d(0.0, 0.0, 2e-4);
-  const DiskComparison cmp = compare(spec, c, 6);
+  const DiskComparison cmp = compare(spec, c, 5);
   const DiskSolution& s = cmp.disks;
   const int D = static_cast<int>(s.disks.size());
   const int nr = static_cast<int>(s.base_force.size());
-  ASSERT_EQ(D, 6);
+  ASSERT_EQ(D, 5);
   // Whole: rod base forces plus the spacer-link force at the base equal the tip load;
   // moments about the base centre likewise.
   const Eigen::Vector3d u0 = s.disks[0].p.normalized();
@@ -166,13 +174,62 @@ TEST(DiskModel, EquilibriumOfEveryDiskAndOfTheWhole) {
 }
 
 TEST(DiskModel, Fig8TrendsSparseDisksAndOutOfPlaneForceRaiseDiscrepancy) {
-  // Milder than fig8_scenarios() (30 and 60 deg bends) so that the test stays fast and
-  // robust; `vcmap disks --fig8` reports the full scenarios.
-  const DiskComparison a = compare(fig8_robot_spec(), bend(30, 20), 8);
-  const DiskComparison c = compare(fig8_robot_spec(), bend(30, 20), 2);
-  std::printf("  30 deg: 8 disks %.4f %%, 2 disks %.4f %%\n", a.tip_percent, c.tip_percent);
-  EXPECT_GT(c.tip_percent, 3 * a.tip_percent);   // sparse disks
-  // TODO: the out-of-plane (torsion) trend: 60/90 deg loaded solves do not converge yet.
+  // Milder than fig8_scenarios() (30 instead of 90 deg, 4 instead of 10 disks) so that the
+  // test stays fast; `vcmap disks --fig8` reports the full scenarios.
+  const DiskComparison dense = compare(fig8_robot_spec(), bend(30, 0), 4);
+  const DiskComparison sparse = compare(fig8_robot_spec(), bend(30, 0), 2);
+  Conditions c = bend(30, 0);
+  c.loads.tip_force = Eigen::Vector3d(0, 0.02, 0);  // 20 mN out of the bending plane
+  const DiskComparison torsion = compare(fig8_robot_spec(), c, 4);
+  ASSERT_TRUE(dense.ok() && sparse.ok() && torsion.ok());
+  std::printf("  30 deg: 4 disks %.4f %%, 2 disks %.4f %%, 4 disks + 20 mN out of plane %.4f %% "
+              "(tip twist %.3f deg)\n",
+              dense.tip_percent, sparse.tip_percent, torsion.tip_percent,
+              torsion.tip_twist * 180 / std::numbers::pi);
+  EXPECT_GT(sparse.tip_percent, 5 * dense.tip_percent);   // assumption 2 fails
+  EXPECT_GT(torsion.tip_percent, 5 * dense.tip_percent);  // assumption 1 fails
+  // The VCM is torsion-free by construction; the disk model twists about the tip axis.
+  EXPECT_GT(std::abs(torsion.tip_twist), 10 * std::abs(dense.tip_twist) + 1e-3);
+  EXPECT_GT(torsion.disks.max_torsion, 0.1);  // [rad/m]
+  EXPECT_LT(dense.disks.max_torsion, 1e-6);
+}
+
+TEST(DiskModel, LargeBendUnderOutOfPlaneForceConverges) {
+  // The hard case of issue 8: a 90 deg bend under an out-of-plane tip force, which neither
+  // Newton from the VCM shape nor a fixed ramp solved. Continuation from the straight
+  // state must reach it, and the result must be an equilibrium with torsion.
+  Conditions c = bend(90, 0);
+  c.loads.tip_force = Eigen::Vector3d(0, 0.02, 0);
+  const DiskComparison cmp = compare(fig8_robot_spec(), c, 1);
+  ASSERT_TRUE(cmp.ok()) << cmp.disks.summary.message;
+  const DiskSolution& s = cmp.disks;
+  EXPECT_LE(s.summary.residual, DiskOptions{}.tolerance);
+  EXPECT_LE(s.residual.lpNorm<Eigen::Infinity>(), DiskOptions{}.tolerance);
+  // Whole: the rod base forces (no spacer link with one disk) carry the tip force; their
+  // moments about the base centre carry the tip force's moment.
+  const Robot robot(fig8_robot_spec());
+  Eigen::Vector3d F = Eigen::Vector3d::Zero(), M = Eigen::Vector3d::Zero();
+  for (std::size_t r = 0; r < s.base_force.size(); ++r) {
+    F += s.base_force[r];
+    M += s.base_moment[r] + robot.rod_position(0, static_cast<int>(r)).cross(s.base_force[r]);
+  }
+  EXPECT_NEAR((F - c.loads.tip_force).norm(), 0, 5e-8);
+  EXPECT_NEAR((M - s.tip.p.cross(c.loads.tip_force)).norm(), 0, 2e-9);
+  EXPECT_GT(s.max_torsion, 0.1);                      // [rad/m]; the VCM has none
+  EXPECT_GT(std::abs(cmp.tip_twist), 0.5 * kDeg);     // measured 2.0 deg
+  EXPECT_GT(s.tip.p.y(), cmp.vcm.tip.p.y());  // free to twist: it yields more than the VCM
+  // Without the VCM guess the solver ramps actuation and load from the straight state;
+  // both paths must reach the same equilibrium.
+  DiskProblem P;
+  std::string err;
+  ASSERT_TRUE(make_disk_problem(robot, c, DiskLayout{{1}}, &P, &err)) << err;
+  DiskOptions dopt;
+  dopt.max_step = 0.8e-3;
+  const DiskSolution ramp = solve_disk_problem(P, dopt);
+  ASSERT_TRUE(ramp.summary.ok()) << ramp.summary.message;
+  EXPECT_NE(ramp.summary.message.find("continuation"), std::string::npos) << ramp.summary.message;
+  EXPECT_NEAR((ramp.tip.p - s.tip.p).norm(), 0, 1e-7);  // [m]; 3e-4 % of L
+  EXPECT_NEAR(rotation_angle_between(ramp.tip.R, s.tip.R), 0, 1e-5);
 }
 
 TEST(DiskModel, InvalidInputIsAStatus) {

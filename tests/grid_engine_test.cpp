@@ -490,5 +490,46 @@ TEST(BoundedQueue, BlocksWhenFullAndDrainsAfterClose) {
   EXPECT_EQ(q.high_water(), 2u);
 }
 
+TEST(GridEngine, PullsRowsFromASourceWithBothBackends) {
+  const Engine e(load(kMixedStudy));
+  std::vector<RowResult> reference(6);
+  for (std::size_t r = 0; r < 6; ++r) e.compute_row(r, &reference[r]);
+  for (Backend b : {Backend::tbb, Backend::openmp}) {
+    std::vector<std::size_t> order = {4, 0, 5, 2};
+    std::size_t next = 0;
+    std::vector<std::size_t> got;
+    EngineOptions o;
+    o.backend = b;
+    o.threads = 2;
+    const RunSummary s = e.run(
+        RowSource([&]() -> std::optional<std::size_t> {
+          if (next == order.size()) return std::nullopt;
+          return order[next++];
+        }),
+        order.size(), o,
+        [&](const RowResult& r) {
+          got.push_back(r.row);
+          for (std::size_t c = 0; c < r.columns.size(); ++c) {
+            const RowResult::Column &x = r.columns[c], &y = reference[r.row].columns[c];
+            EXPECT_EQ(x.u8, y.u8);
+            EXPECT_EQ(x.i32, y.i32);
+            ASSERT_EQ(x.f64.size(), y.f64.size());
+            EXPECT_EQ(std::memcmp(x.f64.data(), y.f64.data(), 8 * x.f64.size()), 0) << "column " << c;
+          }
+        });
+    std::sort(got.begin(), got.end());
+    EXPECT_EQ(got, (std::vector<std::size_t>{0, 2, 4, 5})) << to_string(b);
+    EXPECT_FALSE(s.interrupted);
+    EXPECT_EQ(s.points_done, 4 * e.study().row_length());
+  }
+  std::size_t calls = 0;
+  EXPECT_THROW(e.run(RowSource([&]() -> std::optional<std::size_t> {
+                       if (calls++ == 0) return 6;
+                       return std::nullopt;
+                     }),
+                     1, EngineOptions{}, [](const RowResult&) {}),
+               std::out_of_range);
+}
+
 }  // namespace
 }  // namespace vcmap::grid

@@ -1,0 +1,263 @@
+// vcmap disks: the VCM against the discrete-disk multi-rod Cosserat model (issue 8,
+// the paper's Fig. 8) for one configuration, or for the scenarios of a file / Fig. 8.
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <numbers>
+#include <sstream>
+
+#include "analyzer/commands.hpp"
+#include "analyzer/common.hpp"
+#include "core/config.hpp"
+#include "core/disk_model.hpp"
+#include "core/units.hpp"
+
+namespace vcmap::cli {
+namespace {
+
+struct DisksFlags {
+  SolveFlags solve;
+  std::string disks = "10";    // disks per segment
+  int samples = 41;
+  bool fig8 = false;
+  std::string scenarios;       // YAML file
+  double disk_tolerance = 0;   // 0 = library default
+  std::string max_step;        // length with unit suffix; empty = default
+};
+
+struct Case {
+  std::string name, description, paper;
+  std::vector<int> disks;
+  Conditions conditions;
+};
+
+std::vector<int> parse_disks(const std::string& text, int n) {
+  std::vector<int> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t pos = 0;
+      const int k = std::stoi(item, &pos);
+      if (pos != item.size() || k < 1) throw std::invalid_argument(item);
+      v.push_back(k);
+    } catch (const std::exception&) {
+      throw InputError("--disks: \"" + item + "\" is not a positive integer");
+    }
+  }
+  if (v.size() == 1 && n > 1) v.assign(n, v[0]);
+  if (static_cast<int>(v.size()) != n)
+    throw InputError("--disks: " + std::to_string(v.size()) + " values for " + std::to_string(n) +
+                     " segments");
+  return v;
+}
+
+/// Scenario file: robot (optional path, relative to the file; default the Fig. 8 robot)
+/// and a list `scenarios` of {name, description, paper, disks, theta, delta, tip_force,
+/// tip_moment} (angles and loads with unit suffixes).
+std::vector<Case> load_scenarios(const std::string& path, RobotSpec* spec) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const std::exception& e) {
+    throw InputError(path + ": " + e.what());
+  }
+  *spec = fig8_robot_spec();
+  if (root["robot"]) {
+    std::filesystem::path rp(root["robot"].as<std::string>());
+    if (rp.is_relative()) rp = std::filesystem::path(path).parent_path() / rp;
+    *spec = load_robot_file(rp.string());
+  }
+  const int n = static_cast<int>(spec->segments.size());
+  if (!root["scenarios"] || !root["scenarios"].IsSequence())
+    throw InputError(path + ": key scenarios: expected a list");
+  std::vector<Case> out;
+  int idx = 0;
+  for (const YAML::Node& s : root["scenarios"]) {
+    const std::string where = path + ": scenarios[" + std::to_string(idx++) + "]";
+    for (const auto& kv : s) {
+      const std::string k = kv.first.as<std::string>();
+      if (k != "name" && k != "description" && k != "paper" && k != "disks" && k != "theta" &&
+          k != "delta" && k != "tip_force" && k != "tip_moment")
+        throw InputError(where + ": unknown key " + k);
+    }
+    Case c;
+    c.name = s["name"] ? s["name"].as<std::string>() : "scenario" + std::to_string(idx);
+    if (s["description"]) c.description = s["description"].as<std::string>();
+    if (s["paper"]) c.paper = s["paper"].as<std::string>();
+    if (!s["disks"]) throw InputError(where + ": key disks is required");
+    c.disks = parse_disks(s["disks"].as<std::string>(), n);
+    auto list = [&](const char* key, Dimension dim) {
+      if (!s[key]) return std::vector<double>(n, 0.0);
+      const auto v = parse_quantity_list(s[key].as<std::string>(), dim, where + ": key " + key);
+      if (static_cast<int>(v.size()) != n)
+        throw InputError(where + ": key " + key + ": expected " + std::to_string(n) + " values");
+      return v;
+    };
+    c.conditions.actuation = Actuation::configuration(list("theta", Dimension::angle),
+                                                      list("delta", Dimension::angle));
+    if (s["tip_force"])
+      c.conditions.loads.tip_force = parse_vec3(s["tip_force"].as<std::string>(), Dimension::force,
+                                                where + ": key tip_force");
+    if (s["tip_moment"])
+      c.conditions.loads.tip_moment = parse_vec3(s["tip_moment"].as<std::string>(),
+                                                 Dimension::moment, where + ": key tip_moment");
+    out.push_back(c);
+  }
+  return out;
+}
+
+nlohmann::json shape_json(const std::vector<Eigen::Vector3d>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : v) a.push_back(to_json(p));
+  return a;
+}
+
+}  // namespace
+
+Runner register_disks(CLI::App& app) {
+  auto flags = std::make_shared<DisksFlags>();
+  CLI::App* sub = app.add_subcommand(
+      "disks",
+      "VCM vs the discrete-disk multi-rod Cosserat model (paper Fig. 8): shapes, tip and "
+      "shape discrepancy");
+  add_solve_flags(sub, &flags->solve);
+  sub->add_option("--disks", flags->disks,
+                  "Disks per segment incl. its end disk, evenly spaced, comma separated (default 10)");
+  sub->add_option("--samples", flags->samples, "Shape samples along the arc length (default 41)")
+      ->check(CLI::Range(2, 100000));
+  sub->add_flag("--fig8", flags->fig8,
+                "Run the four built-in Fig. 8 scenarios on the 38 mm Fig. 8 segment");
+  sub->add_option("--scenarios", flags->scenarios,
+                  "Run the scenarios of a YAML file (e.g. configs/disks/fig8.yaml)")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--disk-tolerance", flags->disk_tolerance,
+                  "Scaled residual tolerance of the disk model (default 1e-6)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--max-step", flags->max_step,
+                  "Largest RK4 step along a rod, e.g. 0.5mm (default length/96) [m]");
+  return [sub, flags]() -> int {
+    if (!sub->parsed()) return -1;
+    const DisksFlags& f = *flags;
+    RobotSpec spec;
+    std::vector<Case> cases;
+    if (f.fig8 || !f.scenarios.empty()) {
+      if (f.fig8 && !f.scenarios.empty()) throw InputError("--fig8 and --scenarios exclude each other");
+      if (f.fig8) {
+        spec = fig8_robot_spec();
+        for (const DiskScenario& s : fig8_scenarios())
+          cases.push_back({s.name, s.description, s.paper, {s.disks}, s.conditions});
+      } else {
+        cases = load_scenarios(f.scenarios, &spec);
+      }
+    } else {
+      spec = f.solve.robot.empty() ? load_robot("").spec() : load_robot_file(f.solve.robot);
+    }
+    const Robot robot(spec);
+    if (cases.empty()) {
+      Case c;
+      c.name = "configuration";
+      c.disks = parse_disks(f.disks, robot.num_segments());
+      c.conditions = conditions_from_flags(robot, f.solve);
+      cases.push_back(c);
+    }
+    FkOptions fo = options_from_flags(f.solve);
+    if (f.solve.steps == 0) fo.steps_per_region = 200;  // reference accuracy for the comparison
+    DiskOptions dopt;
+    if (f.disk_tolerance > 0) dopt.tolerance = f.disk_tolerance;
+    if (!f.max_step.empty()) {
+      dopt.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
+      if (!(dopt.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+    }
+    bool all_ok = true;
+    nlohmann::json jall = nlohmann::json::array();
+    const double deg = 180.0 / std::numbers::pi;
+    if (!f.solve.json) std::cout << "robot: " << spec.name << "\n";
+    for (const Case& cs : cases) {
+      DiskComparison cmp;
+      std::string err;
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!compare_disks_vcm(robot, cs.conditions, DiskLayout{cs.disks}, fo, dopt, f.samples,
+                             &cmp, &err))
+        throw InputError(cs.name + ": " + err);
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const bool ok = cmp.ok();
+      all_ok = all_ok && ok;
+      if (f.solve.json) {
+        nlohmann::json j;
+        j["name"] = cs.name;
+        j["description"] = cs.description;
+        if (!cs.paper.empty()) j["paper_tip_discrepancy"] = cs.paper;
+        j["disks_per_segment"] = cs.disks;
+        j["status"] = ok ? "converged" : "not_converged";
+        j["length"] = cmp.length;
+        j["samples"] = cmp.samples;
+        j["vcm"] = {{"status", to_string(cmp.vcm.summary.status)},
+                    {"tip_position", to_json(cmp.vcm.tip.p)},
+                    {"tip_rotation", to_json(cmp.vcm.tip.R)},
+                    {"shape", shape_json(cmp.vcm.shape)},
+                    {"solver", summary_json(cmp.vcm.summary)}};
+        nlohmann::json jd;
+        const bool dok = cmp.disks.summary.ok();
+        const nlohmann::json null_j(nullptr);
+        jd["status"] = to_string(cmp.disks.summary.status);
+        jd["unknowns"] = cmp.disks.unknowns;
+        jd["tip_position"] = dok ? to_json(cmp.disks.tip.p) : null_j;
+        jd["tip_rotation"] = dok ? to_json(cmp.disks.tip.R) : null_j;
+        jd["shape"] = dok ? shape_json(cmp.disks.shape) : null_j;
+        nlohmann::json dk = nlohmann::json::array();
+        for (const Pose& p : cmp.disks.disks) dk.push_back({{"position", to_json(p.p)}, {"rotation", to_json(p.R)}});
+        jd["disks"] = dok ? dk : null_j;
+        nlohmann::json rods = nlohmann::json::array();
+        for (std::size_t r = 0; r < cmp.disks.rod_points.size(); ++r)
+          rods.push_back({{"base_force", to_json(cmp.disks.base_force[r])},
+                          {"base_moment", to_json(cmp.disks.base_moment[r])},
+                          {"length", cmp.disks.rod_length[r]},
+                          {"points", shape_json(cmp.disks.rod_points[r])}});
+        jd["rods"] = dok ? rods : null_j;
+        jd["max_torsion"] = cmp.disks.max_torsion;
+        jd["solver"] = summary_json(cmp.disks.summary);
+        j["disk_model"] = jd;
+        j["discrepancy"] = {{"tip_distance", ok ? cmp.tip_distance : NAN},
+                            {"tip_percent", ok ? cmp.tip_percent : NAN},
+                            {"tip_angle", ok ? cmp.tip_angle : NAN},
+                            {"tip_twist", ok ? cmp.tip_twist : NAN},
+                            {"shape_max", ok ? cmp.shape_max : NAN},
+                            {"shape_mean", ok ? cmp.shape_mean : NAN},
+                            {"shape_error", cmp.shape_error}};
+        j["seconds"] = secs;
+        jall.push_back(j);
+        continue;
+      }
+      std::cout << "\n== " << cs.name << (cs.description.empty() ? "" : ": " + cs.description) << "\n";
+      if (ok) {
+        std::cout << "VCM  tip [mm]: " << fmt_vec(cmp.vcm.tip.p, 1e3, 4) << "\n";
+        std::cout << "disk tip [mm]: " << fmt_vec(cmp.disks.tip.p, 1e3, 4) << "\n";
+        std::cout << std::fixed << std::setprecision(3);
+        std::cout << "tip discrepancy: " << cmp.tip_distance * 1e3 << " mm = " << cmp.tip_percent
+                  << " % of " << cmp.length * 1e3 << " mm"
+                  << (cs.paper.empty() ? "" : " (paper: " + cs.paper + ")") << "\n";
+        std::cout << "tip angle " << cmp.tip_angle * deg << " deg, twist " << cmp.tip_twist * deg
+                  << " deg; shape discrepancy max " << cmp.shape_max * 1e3 << " mm, mean "
+                  << cmp.shape_mean * 1e3 << " mm\n";
+        std::cout << "shape discrepancy along s/L [mm]:";
+        const int stride = std::max(1, static_cast<int>(cmp.samples.size() - 1) / 10);
+        for (std::size_t k = 0; k < cmp.samples.size(); k += stride)
+          std::cout << " " << std::setprecision(2) << cmp.samples[k] << ":" << std::setprecision(3)
+                    << cmp.shape_error[k] * 1e3;
+        std::cout << "\n" << std::defaultfloat;
+      }
+      std::cout << "VCM: " << cmp.vcm.summary.message << "\n";
+      std::cout << "disk model: " << cmp.disks.summary.message << " [" << secs << " s]\n";
+    }
+    if (f.solve.json) std::cout << (cases.size() == 1 && !f.fig8 && f.scenarios.empty() ? jall[0] : jall).dump(2) << "\n";
+    return all_ok ? kExitOk : kExitNotConverged;
+  };
+}
+
+}  // namespace vcmap::cli
