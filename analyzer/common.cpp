@@ -1,5 +1,6 @@
 #include "analyzer/common.hpp"
 
+#include <ctime>
 #include <sstream>
 
 #include "core/units.hpp"
@@ -148,6 +149,15 @@ std::string fmt_vec(const Eigen::Vector3d& v, double scale, int precision) {
   os.precision(precision);
   os << "[" << v.x() * scale << ", " << v.y() * scale << ", " << v.z() * scale << "]";
   return os.str();
+}
+
+std::string iso_time_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
 }
 
 }  // namespace vcmap::cli

@@ -54,15 +54,6 @@ class MpiSession {
   int provided_ = 0;
 };
 
-std::string iso_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 void set_attr(out::Attributes* attrs, const std::string& name, out::AttrValue v) {
   for (auto& [k, value] : *attrs)
     if (k == name) {
@@ -359,7 +350,7 @@ int run_study_mpi(MpiRunContext& c) {
     return 128 + sig;
   }
   out::finalize_study_file(partial, c.output,
-                           {{"end_time", iso_now()}, {"wall_time_seconds", wall}}, rows_done, study.row_count(),
+                           {{"end_time", iso_time_now()}, {"wall_time_seconds", wall}}, rows_done, study.row_count(),
                            c.writer_options.force);
   std::string xmf;
   if (engine.layout().index("shape") >= 0) {

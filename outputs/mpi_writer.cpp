@@ -1,4 +1,5 @@
 #include "outputs/mpi_writer.hpp"
+#include "outputs/h5_types.hpp"
 
 #include <hdf5.h>
 
@@ -17,32 +18,9 @@ using clock_type = std::chrono::steady_clock;
 
 namespace {
 
-hid_t native(Variable::Type t) {
-  switch (t) {
-    case Variable::Type::f64: return H5T_NATIVE_DOUBLE;
-    case Variable::Type::u8: return H5T_NATIVE_UINT8;
-    case Variable::Type::u32: return H5T_NATIVE_UINT32;
-    case Variable::Type::i32: return H5T_NATIVE_INT32;
-  }
-  return H5T_NATIVE_DOUBLE;
-}
-
-std::size_t element_size(Variable::Type t) {
-  switch (t) {
-    case Variable::Type::f64: return 8;
-    case Variable::Type::u8: return 1;
-    case Variable::Type::u32: return 4;
-    case Variable::Type::i32: return 4;
-  }
-  return 8;
-}
-
-void unravel(std::size_t flat, const std::vector<hsize_t>& dims, hsize_t* out) {
-  for (std::size_t i = dims.size(); i-- > 0;) {
-    out[i] = flat % dims[i];
-    flat /= dims[i];
-  }
-}
+using detail::native_type;
+using detail::type_size;
+using detail::unravel;
 
 double since(clock_type::time_point t0) {
   return std::chrono::duration<double>(clock_type::now() - t0).count();
@@ -105,7 +83,7 @@ struct MpiStudyWriter::Impl {
     std::vector<unsigned char> buf;
     for (std::size_t vi = 0; vi < vars.size(); ++vi) {
       const std::string w = var_at(vi);
-      const std::size_t bytes_row = count_per_row[vi] * element_size(schema.variables[vi].type);
+      const std::size_t bytes_row = count_per_row[vi] * type_size(schema.variables[vi].type);
       buf.resize(bytes_row * rows.size());
       for (std::size_t i = 0; i < pending.size(); ++i)
         std::memcpy(buf.data() + i * bytes_row, pending[i].data[vi].data(), bytes_row);
@@ -114,7 +92,7 @@ struct MpiStudyWriter::Impl {
       const hsize_t n = std::max<hsize_t>(1, count_per_row[vi] * rows.size());
       h5::Dataspace mspace = h5::make_space({n}, w);
       if (rows.empty()) check(H5Sselect_none(mspace), "selecting nothing", w);
-      check(H5Dwrite(vars[vi], native(schema.variables[vi].type), mspace, fspace, dxpl,
+      check(H5Dwrite(vars[vi], native_type(schema.variables[vi].type), mspace, fspace, dxpl,
                      rows.empty() ? nullptr : buf.data()),
             "collectively writing " + std::to_string(rows.size()) + " row(s)", w);
       st.bytes_written += buf.size();
@@ -248,7 +226,7 @@ void MpiStudyWriter::add(std::size_t row, std::span<const ConstBuffer> buffers) 
                         std::to_string(buffers[vi].count) + " " + type_name(buffers[vi].type) + " values; expected " +
                         std::to_string(m.count_per_row[vi]) + " " + type_name(v.type));
     const auto* b = static_cast<const unsigned char*>(buffers[vi].data);
-    p.data.emplace_back(b, b + buffers[vi].count * element_size(v.type));
+    p.data.emplace_back(b, b + buffers[vi].count * type_size(v.type));
     m.pending_bytes += p.data.back().size();
   }
   m.pending.push_back(std::move(p));

@@ -1,4 +1,5 @@
 #include "outputs/study_writer.hpp"
+#include "outputs/h5_types.hpp"
 
 #include <fcntl.h>
 #include <hdf5_hl.h>
@@ -24,6 +25,10 @@ using h5::check_id;
 
 namespace {
 
+using detail::native_type;
+using detail::type_size;
+using detail::unravel;
+
 /// NAME of a netCDF "dimension without variable" scale, HDF5-LAYOUT.md item 4.
 constexpr const char* kNetcdfDimOnly = "This is a netCDF dimension but not a netCDF variable.";
 
@@ -31,16 +36,6 @@ std::string dim_only_name(std::size_t n) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "%s%10d", kNetcdfDimOnly, static_cast<int>(n));
   return buf;
-}
-
-hid_t native_type(Variable::Type t) {
-  switch (t) {
-    case Variable::Type::f64: return H5T_NATIVE_DOUBLE;
-    case Variable::Type::u8: return H5T_NATIVE_UINT8;
-    case Variable::Type::u32: return H5T_NATIVE_UINT32;
-    case Variable::Type::i32: return H5T_NATIVE_INT32;
-  }
-  return H5T_NATIVE_DOUBLE;
 }
 
 hid_t file_type(Variable::Type t) {
@@ -51,16 +46,6 @@ hid_t file_type(Variable::Type t) {
     case Variable::Type::i32: return H5T_STD_I32LE;
   }
   return H5T_IEEE_F64LE;
-}
-
-std::size_t type_size(Variable::Type t) {
-  switch (t) {
-    case Variable::Type::f64: return 8;
-    case Variable::Type::u8: return 1;
-    case Variable::Type::u32: return 4;
-    case Variable::Type::i32: return 4;
-  }
-  return 8;
 }
 
 /// Writes the fill value of `t` into `out` (at least 8 bytes) in the native type.
@@ -212,13 +197,6 @@ h5::Dataset open_dataset(hid_t f, const fs::path& file, const std::string& name)
 }
 
 /// C-order coordinates of flat index `flat` in `dims`.
-void unravel(std::size_t flat, const std::vector<hsize_t>& dims, hsize_t* out) {
-  for (std::size_t i = dims.size(); i-- > 0;) {
-    out[i] = flat % dims[i];
-    flat /= dims[i];
-  }
-}
-
 /// An exclusive open-file-description lock on the .partial, so that two writers (two
 /// resumes of one study) cannot write it at once. HDF5's own flock()-based locking is
 /// turned off for the writer so that readers (vcmap info, h5py, plots) can look at a

@@ -514,7 +514,9 @@ TEST(GridEngine, PullsRowsFromASourceWithBothBackends) {
             EXPECT_EQ(x.u8, y.u8);
             EXPECT_EQ(x.i32, y.i32);
             ASSERT_EQ(x.f64.size(), y.f64.size());
-            EXPECT_EQ(std::memcmp(x.f64.data(), y.f64.data(), 8 * x.f64.size()), 0) << "column " << c;
+            if (!x.f64.empty()) {  // memcmp of an empty vector's null data() is undefined
+              EXPECT_EQ(std::memcmp(x.f64.data(), y.f64.data(), 8 * x.f64.size()), 0) << "column " << c;
+            }
           }
         });
     std::sort(got.begin(), got.end());
