@@ -119,6 +119,20 @@ std::string solver_options_yaml(const grid::Study& s) {
     os << (i ? ", " : "") << s.cold.continuation[i];
   }
   os << "]\nwarm_start: " << (s.cold.warm_start ? "true" : "false") << "\n";
+  if (s.kind == grid::StudyKind::ik) {
+    const IkOptions& k = s.ik.options;
+    os << "ik:\n"
+       << "  method: " << to_string(k.method) << "\n"
+       << "  integrator: " << (k.integrator == Integrator::rk4 ? "rk4" : "euler") << "\n"
+       << "  steps_per_region: " << k.steps_per_region << "\n"
+       << "  position_tolerance: " << format_exact(k.position_tolerance) << "\n"
+       << "  rotation_tolerance: " << format_exact(k.rotation_tolerance) << "\n"
+       << "  max_iterations: " << k.max_iterations << "\n"
+       << "  max_feed: " << (std::isfinite(k.max_feed) ? format_exact(k.max_feed) : std::string(".inf")) << "\n"
+       << "  continuation: " << (k.continuation ? "true" : "false") << "\n"
+       << "  refine: " << (k.refine ? "true" : "false") << "\n"
+       << "  orientation_weight: " << format_exact(k.orientation_weight) << "\n";
+  }
   return os.str();
 }
 
@@ -387,15 +401,7 @@ int run_study(const RunFlags& f, const std::string& command_line) {
     printer.finish();
   }
 
-  auto failures = [&]() {
-    std::string s;
-    for (int k = 1; k < 4; ++k) {
-      if (sum.status_counts[k] == 0) continue;
-      s += (s.empty() ? "" : ", ") + std::to_string(sum.status_counts[k]) + " " +
-           to_string(static_cast<SolveStatus>(k));
-    }
-    return s.empty() ? std::string("none") : s;
-  };
+  auto failures = [&]() { return grid::describe_failures(study.kind, sum.status_counts); };
   char rate[64];
   std::snprintf(rate, sizeof rate, "%.1f s, %.0f points/s", sum.wall_seconds, sum.points_per_second());
 

@@ -37,6 +37,13 @@ int validate(const std::string& path) {
   std::cout << "study: " << study.name << " (" << study.source << ")\n";
   std::cout << "robot: " << study.robot.name << " (" << study.robot_source << "): "
             << robot.num_segments() << " segment(s), " << robot.total_rods() << " rods\n";
+  if (study.kind == grid::StudyKind::ik) {
+    const grid::IkStudy& k = study.ik;
+    std::cout << "kind: ik (each point a target pose solved by the VC" << (study.outputs.cc ? " and CC" : "")
+              << " inverse kinematics; " << (k.orientation ? "full pose" : "position only") << ", frame "
+              << to_string(k.frame) << ", feed " << (k.feed ? "fixed" : "free") << ", base rotation "
+              << (k.base_rotation ? "fixed" : "free") << ", method " << to_string(k.options.method) << ")\n";
+  }
   std::cout << "axes (outermost first; the last, " << study.axes.back().name
             << ", is the warm-started row):\n";
   for (const grid::GridAxis& a : study.axes) {

@@ -321,13 +321,9 @@ int run_study_mpi(MpiRunContext& c) {
 
   if (rank != 0) return stopped ? 128 + (*c.signal ? static_cast<int>(*c.signal) : SIGINT) : kExitOk;
 
-  std::string failures;
-  for (int k = 1; k < 4; ++k) {
-    if (total_counts[k] == 0) continue;
-    failures += (failures.empty() ? "" : ", ") + std::to_string(total_counts[k]) + " " +
-                to_string(static_cast<SolveStatus>(k));
-  }
-  if (failures.empty()) failures = "none";
+  std::array<std::size_t, 4> totals{};
+  for (int k = 0; k < 4; ++k) totals[k] = static_cast<std::size_t>(total_counts[k]);
+  const std::string failures = grid::describe_failures(study.kind, totals);
   const std::size_t points = rows_total_done * study.row_length();
   char rate[96];
   std::snprintf(rate, sizeof rate, "%.2f s, %.0f points/s", wall, wall > 0 ? points / wall : 0.0);

@@ -11,6 +11,10 @@
 //                             tip only, K = 1: tip plus discrepancy), 2 threads, writing
 //                             HDF5: wall time, points/s and the child's peak resident
 //                             memory (it must not grow with N)
+//   BM_grid_ik/W/T            an IK study (kind: ik): 31 x 31 identity-orientation tip
+//                             targets over +-30 mm at z = 90 mm, 20 g tip weight, VC and CC
+//                             IK plus the CC command's VC error; W = 1 warm chains, 0 cold;
+//                             T threads. BM_grid_ik_warm_speedup: cold / warm on 1 thread
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -121,6 +125,55 @@ void BM_grid_warm_speedup(benchmark::State& st) {
   st.counters["cold_us_per_point"] = 1e6 * cold / (5.0 * 50 * st.iterations());
 }
 BENCHMARK(BM_grid_warm_speedup)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+std::string ik_yaml(bool warm, bool cc) {
+  std::string y =
+      "kind: ik\n"
+      "ik: {target: {position: [0mm, 0mm, 90mm]}, max_feed: 80mm}\n"
+      "conditions: {tip_force: [0, 20g, 0]}\n";
+  if (!warm) y += "solver: {warm_start: false}\n";
+  y += "axes:\n"
+       "  - {param: target_y, linspace: [-30mm, 30mm, 31]}\n"
+       "  - {param: target_x, linspace: [-30mm, 30mm, 31]}\n";
+  y += cc ? "outputs: {cc: true, cc_command: true}\n" : "outputs: {cc: false}\n";
+  return y;
+}
+
+const Engine& ik_engine(bool warm, bool cc = true) {
+  static const Engine w(load_study_yaml(ik_yaml(true, true), "bench"));
+  static const Engine c(load_study_yaml(ik_yaml(false, true), "bench"));
+  static const Engine wv(load_study_yaml(ik_yaml(true, false), "bench"));
+  static const Engine cv(load_study_yaml(ik_yaml(false, false), "bench"));
+  return cc ? (warm ? w : c) : (warm ? wv : cv);
+}
+
+void BM_grid_ik(benchmark::State& st) {
+  const Engine& e = ik_engine(st.range(0) == 1);
+  const int threads = static_cast<int>(st.range(1));
+  double points = 0, seconds = 0;
+  for (auto _ : st) {
+    seconds += run_seconds(e, Backend::tbb, threads);
+    points += static_cast<double>(e.study().point_count());
+  }
+  st.counters["points_per_s"] = points / seconds;
+  st.counters["us_per_point"] = 1e6 * seconds / points;
+}
+BENCHMARK(BM_grid_ik)->ArgsProduct({{1, 0}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+
+/// Cold over warm for the VC IK alone (cc: false) and with the CC IK and CC command.
+void BM_grid_ik_warm_speedup(benchmark::State& st) {
+  const bool cc = st.range(0) == 1;
+  double warm = 0, cold = 0;
+  for (auto _ : st) {
+    warm += run_seconds(ik_engine(true, cc), Backend::tbb, 1);
+    cold += run_seconds(ik_engine(false, cc), Backend::tbb, 1);
+  }
+  const double n = static_cast<double>(ik_engine(true, cc).study().point_count()) * st.iterations();
+  st.counters["cold_over_warm"] = cold / warm;
+  st.counters["warm_us_per_point"] = 1e6 * warm / n;
+  st.counters["cold_us_per_point"] = 1e6 * cold / n;
+}
+BENCHMARK(BM_grid_ik_warm_speedup)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
 /// vcmap next to this benchmark: <build>/bench/vcmap-bench -> <build>/analyzer/vcmap.
 fs::path vcmap_exe() {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/robot.hpp"
+#include "core/so3.hpp"
 #include "core/vcm.hpp"
 
 namespace vcmap::detail {
@@ -52,12 +53,6 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
 void two_arc_frames(const Robot& robot, const TwoArcSolution& t, double stem_coupling,
                     int per_region, std::vector<double>* s, std::vector<Eigen::Vector3d>* p,
                     std::vector<Eigen::Matrix3d>* R, std::vector<int>* region);
-
-inline Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
-  Eigen::Matrix3d W;
-  W << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  return W;
-}
 
 /// Rotation vector of R (log map), accurate near 0 and pi.
 inline Eigen::Vector3d so3_log(const Eigen::Matrix3d& R) {

@@ -11,17 +11,12 @@
 #include "core/cc.hpp"
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
+#include "core/so3.hpp"
 #include "core/vcm.hpp"
 
 namespace vcmap {
 
 namespace {
-
-Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
-  Eigen::Matrix3d W;
-  W << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  return W;
-}
 
 /// State of the Cosserat rod (paper eq. 1-2), world frame.
 template <class T>

@@ -11,16 +11,11 @@
 
 #include "core/dual.hpp"
 #include "core/shooting.hpp"
+#include "core/so3.hpp"
 
 namespace vcmap {
 
 namespace {
-
-Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
-  Eigen::Matrix3d W;
-  W << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  return W;
-}
 
 /// Buffers of one forward-mode pass with K seeded directions.
 template <int K>

@@ -17,7 +17,9 @@
 #include <thread>
 
 #include "core/cc.hpp"
+#include "core/cc_ik.hpp"
 #include "core/conditions.hpp"
+#include "core/ik.hpp"
 #include "core/lumped_rod.hpp"
 #include "core/stiffness.hpp"
 #include "grids/row_queue.hpp"
@@ -112,6 +114,15 @@ double fill_value(ValueType t) {
   return kNaN;
 }
 
+std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& counts) {
+  std::string s;
+  for (int k = 1; k < 4; ++k) {
+    if (counts[k] == 0) continue;
+    s += (s.empty() ? "" : ", ") + std::to_string(counts[k]) + " " + status_name(kind, k);
+  }
+  return s.empty() ? std::string("none") : s;
+}
+
 int OutputLayout::index(std::string_view name) const {
   for (std::size_t i = 0; i < variables.size(); ++i)
     if (variables[i].name == name) return static_cast<int>(i);
@@ -157,6 +168,10 @@ OutputLayout output_layout(const Study& s) {
         for (std::size_t j = 0; j < s.robot.segments[i].rods.size(); ++j)
           d.labels.push_back("seg" + std::to_string(i + 1) + "_rod" + std::to_string(j + 1));
       d.long_name = "backbone rod (segment, rod)";
+    } else if (name == "segment") {
+      for (int i = 1; i <= n; ++i) d.coords.push_back(i);
+      d.units = "1";
+      d.long_name = "segment number";
     } else if (name == "twist") {
       d.labels = {"dp_x", "dp_y", "dp_z", "dtheta_x", "dtheta_y", "dtheta_z"};
       d.long_name = "tip displacement and small rotation, world frame (rows of C)";
@@ -183,9 +198,85 @@ OutputLayout output_layout(const Study& s) {
     L.variables.push_back(std::move(v));
     return &L.variables.back();
   };
+  auto zipped = [&] {
+    for (const GridAxis& a : s.axes) {
+      for (std::size_t m = 1; m < a.params.size(); ++m) {
+        const Parameter& p = a.params[m];
+        var(p.name, ValueType::f64, {}, p.units, p.long_name + " (zipped with " + a.name + ")");
+      }
+    }
+  };
+  auto flags = [](StudyKind kind) {
+    std::string m;
+    for (int k = 0; k < 4; ++k) m += std::string(k ? " " : "") + status_name(kind, k);
+    return m;
+  };
+  if (s.kind == StudyKind::ik) {
+    // Which of feed and base rotation the IK solves for (free: no fixed value, no axis).
+    bool feed_free = !s.ik.feed, phi_free = !s.ik.base_rotation;
+    for (const GridAxis& a : s.axes)
+      for (const Parameter& p : a.params) {
+        if (p.target == Target::feed) feed_free = false;
+        if (p.target == Target::base_rotation) phi_free = false;
+      }
+    const bool orient = s.ik.orientation;
+    const std::string frame = s.ik.frame == IkFrame::tip ? "tip" : "end ring n";
+    OutputVariable* st = var("status", ValueType::u8, {}, "", "status of the VC inverse kinematics (reachability)");
+    st->flag_values = {0, 1, 2, 3};
+    st->flag_meanings = flags(StudyKind::ik);
+    if (o.solver) {
+      var("iterations", ValueType::i32, {}, "1", "VC IK iterations (all attempts at the point)");
+      var("integrations", ValueType::i32, {}, "1", "ODE integrations of the VC IK (all attempts at the point)");
+      var("residual", ValueType::f64, {}, "1", "final scaled residual of the VC IK, max norm");
+    }
+    var("position_error", ValueType::f64, {}, "m",
+        "VC IK: distance of the reached " + frame + " from the target (closest pose when unreachable)");
+    if (orient) {
+      var("rotation_error", ValueType::f64, {}, "rad", "VC IK: angle between the reached and the target orientation");
+    }
+    if (o.actuation) {
+      var("theta", ValueType::f64, {"segment"}, "rad", "VC IK: bending angle theta_i");
+      var("delta", ValueType::f64, {"segment"}, "rad", "VC IK: bending direction delta_i");
+      if (feed_free) var("feed", ValueType::f64, {}, "m", "VC IK: stem feed l");
+      if (phi_free) var("base_rotation", ValueType::f64, {}, "rad", "VC IK: base rotation phi");
+    }
+    if (o.rod_displacements) {
+      var("rod_displacement", ValueType::f64, {"rod"}, "m", "VC IK: rod displacement q = Q alpha (negative = pulled)");
+    }
+    if (o.tip) var("reached_position", ValueType::f64, {"xyz"}, "m", "VC IK: reached " + frame + " position, world frame");
+    if (o.tip_rotation) {
+      var("reached_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC IK: reached " + frame + " rotation matrix");
+    }
+    if (o.cc) {
+      OutputVariable* cs = var("cc_status", ValueType::u8, {}, "", "status of the CC inverse kinematics");
+      cs->flag_values = {0, 1, 2, 3};
+      cs->flag_meanings = flags(StudyKind::ik);
+      var("cc_position_error", ValueType::f64, {}, "m", "CC IK: distance of the CC " + frame + " from the target");
+      if (orient) var("cc_rotation_error", ValueType::f64, {}, "rad", "CC IK: orientation error of the CC pose");
+      if (o.actuation) {
+        var("cc_theta", ValueType::f64, {"segment"}, "rad", "CC IK: bending angle theta_i");
+        var("cc_delta", ValueType::f64, {"segment"}, "rad", "CC IK: bending direction delta_i");
+        if (feed_free) var("cc_feed", ValueType::f64, {}, "m", "CC IK: stem feed l");
+        if (phi_free) var("cc_base_rotation", ValueType::f64, {}, "rad", "CC IK: base rotation phi");
+      }
+      if (o.rod_displacements) {
+        var("cc_rod_displacement", ValueType::f64, {"rod"}, "m", "CC IK: rod displacement q = Q alpha");
+      }
+    }
+    if (o.cc_command) {
+      var("cc_command_position_error", ValueType::f64, {}, "m",
+          "VC robot commanded with the CC IK actuation: distance of its " + frame + " from the target");
+      if (orient) {
+        var("cc_command_rotation_error", ValueType::f64, {}, "rad",
+            "VC robot commanded with the CC IK actuation: orientation error");
+      }
+    }
+    zipped();
+    return L;
+  }
   OutputVariable* st = var("status", ValueType::u8, {}, "", "solver status of the VC forward kinematics");
   st->flag_values = {0, 1, 2, 3};
-  st->flag_meanings = "converged max_iterations diverged invalid_input";
+  st->flag_meanings = flags(StudyKind::fk);
   if (o.solver) {
     var("iterations", ValueType::i32, {}, "1", "solver iterations (all attempts at the point)");
     var("integrations", ValueType::i32, {}, "1", "ODE integrations (all attempts at the point)");
@@ -239,12 +330,7 @@ OutputLayout output_layout(const Study& s) {
     var("lumped_couple_error", ValueType::f64, {}, "rad",
         "lumped rod: tip orientation error of the matched actuation couple");
   }
-  for (const GridAxis& a : s.axes) {
-    for (std::size_t m = 1; m < a.params.size(); ++m) {
-      const Parameter& p = a.params[m];
-      var(p.name, ValueType::f64, {}, p.units, p.long_name + " (zipped with " + a.name + ")");
-    }
-  }
+  zipped();
   return L;
 }
 
@@ -282,6 +368,10 @@ struct Engine::Columns {
   int cc_tip = -1, cc_rot = -1, cc_shape = -1;
   int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
   int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
+  // IK studies
+  int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
+  int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
+      cc_rods = -1, cmd_pos_err = -1, cmd_rot_err = -1;
   struct Zip {
     int var, axis, param;
   };
@@ -315,6 +405,9 @@ struct Engine::Worker {
   std::optional<StiffnessWorkspace> sws;
   std::size_t sws_design = kNone;
   Compliance compliance;
+  /// IK buffers of the current design (IK studies).
+  std::optional<IkWorkspace> iws;
+  std::size_t iws_design = kNone;
 };
 
 Engine::Engine(Study study)
@@ -345,6 +438,24 @@ Engine::Engine(Study study)
   c.min_eig = layout_.index("min_stiffness_eigenvalue");
   c.lumped_k = layout_.index("lumped_directional_stiffness");
   c.lumped_err = layout_.index("lumped_couple_error");
+  c.pos_err = layout_.index("position_error");
+  c.rot_err = layout_.index("rotation_error");
+  c.theta = layout_.index("theta");
+  c.delta = layout_.index("delta");
+  c.feed = layout_.index("feed");
+  c.phi = layout_.index("base_rotation");
+  c.reached = layout_.index("reached_position");
+  c.reached_rot = layout_.index("reached_rotation");
+  c.cc_status = layout_.index("cc_status");
+  c.cc_pos_err = layout_.index("cc_position_error");
+  c.cc_rot_err = layout_.index("cc_rotation_error");
+  c.cc_theta = layout_.index("cc_theta");
+  c.cc_delta = layout_.index("cc_delta");
+  c.cc_feed = layout_.index("cc_feed");
+  c.cc_phi = layout_.index("cc_base_rotation");
+  c.cc_rods = layout_.index("cc_rod_displacement");
+  c.cmd_pos_err = layout_.index("cc_command_position_error");
+  c.cmd_rot_err = layout_.index("cc_command_rotation_error");
   for (const OutputVariable& v : layout_.variables) c.vpp.push_back(v.values_per_point);
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
@@ -566,7 +677,229 @@ bool Engine::point_conditions(std::size_t flat, RobotSpec* robot, Conditions* co
   return true;
 }
 
+const Robot* Engine::point_robot(Worker& w, std::size_t* design) const {
+  *design = 0;
+  if (design_axes_.empty()) return &base_robot_;
+  *design = design_index(w.idx);
+  if (!designs_.empty()) return designs_[*design] ? &*designs_[*design] : nullptr;
+  if (w.lazy_design != *design) {
+    w.lazy_design = *design;
+    try {
+      w.lazy.emplace(design_spec(w.idx), "design");
+    } catch (const InputError&) {
+      w.lazy.reset();
+    }
+  }
+  return w.lazy ? &*w.lazy : nullptr;
+}
+
+IkConditions Engine::ik_conditions(const Robot& robot, const std::vector<std::size_t>& idx) const {
+  Conditions c = study_.conditions;
+  c.feed = study_.ik.feed;
+  c.base_rotation = study_.ik.base_rotation;
+  apply_conditions(robot, idx, &c);  // loads, and feed / base rotation axes
+  const IkStudy& k = study_.ik;
+  Eigen::Vector3d p = k.position;
+  double tilt = k.tilt, azimuth = k.tilt_azimuth, roll = k.roll;
+  for (std::size_t a = 0; a < study_.axes.size(); ++a) {
+    const GridAxis& ax = study_.axes[a];
+    for (std::size_t m = 0; m < ax.params.size(); ++m) {
+      const double v = ax.values[m][idx[a]];
+      switch (ax.params[m].target) {
+        case Target::target_x: p.x() = v; break;
+        case Target::target_y: p.y() = v; break;
+        case Target::target_z: p.z() = v; break;
+        case Target::target_tilt: tilt = v; break;
+        case Target::target_tilt_azimuth: azimuth = v; break;
+        case Target::target_roll: roll = v; break;
+        default: break;
+      }
+    }
+  }
+  IkConditions ic;
+  ic.target.p = p;
+  ic.target.R = target_orientation(tilt, azimuth, roll);
+  ic.target.orientation = k.orientation;
+  ic.target.frame = k.frame;
+  ic.feed = c.feed;
+  ic.base_rotation = c.base_rotation;
+  ic.loads = c.loads;
+  return ic;
+}
+
+bool Engine::point_ik_conditions(std::size_t flat, RobotSpec* robot, IkConditions* conditions,
+                                 std::string* error) const {
+  std::vector<std::size_t> idx(study_.axes.size());
+  unravel(flat, study_.axes, study_.axes.size(), &idx);
+  *robot = design_axes_.empty() ? study_.robot : design_spec(idx);
+  try {
+    const Robot r(*robot, "design");
+    *conditions = ik_conditions(r, idx);
+  } catch (const InputError& e) {
+    if (error) *error = e.what();
+    return false;
+  }
+  return true;
+}
+
+void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
+  const std::vector<GridAxis>& axes = study_.axes;
+  const std::size_t A = axes.size();
+  const std::size_t Lrow = study_.row_length();
+  const Columns& C = *cols_;
+  const IkOptions& opt = study_.ik.options;
+  out->reset(layout_, Lrow);
+  out->row = row;
+  w.idx.assign(A, 0);
+  unravel(row, axes, A - 1, &w.idx);
+
+  auto f64 = [&](int var, std::size_t j) { return out->columns[var].f64.data() + j * C.vpp[var]; };
+  auto put1 = [&](int var, std::size_t j, double v) {
+    if (var >= 0) *f64(var, j) = v;
+  };
+  auto put_segments = [&](int var, std::size_t j, const std::vector<double>& v) {
+    if (var < 0) return;
+    double* d = f64(var, j);
+    for (double x : v) *d++ = x;
+  };
+  auto put_rods = [&](int var, std::size_t j, const std::vector<Eigen::VectorXd>& rods) {
+    if (var < 0) return;
+    double* d = f64(var, j);
+    for (const Eigen::VectorXd& q : rods)
+      for (Eigen::Index k = 0; k < q.size(); ++k) *d++ = q[k];
+  };
+  auto frame_pose = [&](const FkSolution& f) -> const Pose& {
+    return study_.ik.frame == IkFrame::tip || f.rings.empty() ? f.tip : f.rings.back();
+  };
+
+  IkGuess guess;
+  bool have_guess = false;
+  FkGuess cmd_guess;  // chain of the VC solves at the CC actuation
+  bool have_cmd_guess = false;
+  for (std::size_t j = 0; j < Lrow; ++j) {
+    w.idx[A - 1] = j;
+    for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
+    std::size_t design = 0;
+    const Robot* robot = point_robot(w, &design);
+    if (robot == nullptr) {
+      out->columns[C.status].u8[j] = static_cast<std::uint8_t>(IkStatus::invalid_input);
+      if (C.cc_status >= 0) out->columns[C.cc_status].u8[j] = static_cast<std::uint8_t>(IkStatus::invalid_input);
+      if (C.iterations >= 0) out->columns[C.iterations].i32[j] = 0;
+      if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
+      ++out->status_counts[static_cast<int>(IkStatus::invalid_input)];
+      have_guess = have_cmd_guess = false;
+      continue;
+    }
+    if (w.iws_design != design || !w.iws) {
+      w.iws.emplace(*robot);
+      w.iws_design = design;
+      have_guess = have_cmd_guess = false;  // a guess of another robot
+    }
+    const IkConditions ic = ik_conditions(*robot, w.idx);
+
+    // Warm start from the previous point; a cold start (CC guess, continuation) otherwise
+    // or when the warm solve does not converge.
+    int iterations = 0, integrations = 0;
+    IkSolution sol;
+    bool ok = false;
+    if (have_guess) {
+      sol = solve_ik(*robot, *w.iws, ic, &guess, opt);
+      iterations += sol.summary.iterations, integrations += sol.summary.integrations;
+      ok = sol.summary.ok();
+    }
+    if (!ok) {
+      IkSolution cold = solve_ik(*robot, *w.iws, ic, nullptr, opt);
+      iterations += cold.summary.iterations, integrations += cold.summary.integrations;
+      // Keep the warm result when the cold one is no better (e.g. both unreachable).
+      if (!have_guess || cold.summary.ok() || !(sol.position_error <= cold.position_error)) sol = std::move(cold);
+      ok = sol.summary.ok();
+    }
+    const IkStatus status = sol.summary.status;
+    out->columns[C.status].u8[j] = static_cast<std::uint8_t>(status);
+    ++out->status_counts[static_cast<int>(status)];
+    if (C.iterations >= 0) out->columns[C.iterations].i32[j] = iterations;
+    if (C.integrations >= 0) out->columns[C.integrations].i32[j] = integrations;
+    if (status != IkStatus::invalid_input) {
+      put1(C.residual, j, sol.summary.residual >= 0 ? sol.summary.residual : kNaN);
+      // Converged or not, the actuation is that of the pose reached (the closest one).
+      put1(C.pos_err, j, sol.position_error);
+      put1(C.rot_err, j, sol.rotation_error);
+      put_segments(C.theta, j, sol.theta);
+      put_segments(C.delta, j, sol.delta);
+      put1(C.feed, j, sol.feed);
+      put1(C.phi, j, sol.base_rotation);
+      put_rods(C.rods, j, sol.rod_displacements);
+      if (C.reached >= 0) {
+        double* d = f64(C.reached, j);
+        d[0] = sol.reached.p.x(), d[1] = sol.reached.p.y(), d[2] = sol.reached.p.z();
+      }
+      if (C.reached_rot >= 0) {
+        double* d = f64(C.reached_rot, j);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) d[3 * r + c] = sol.reached.R(r, c);  // [xyz, body_axis]
+      }
+    }
+    have_guess = ok && study_.cold.warm_start;
+    if (have_guess) guess = sol.as_guess();
+
+    if (C.cc_status >= 0) {
+      const CcIkSolution cc = solve_cc_ik(*robot, ic, opt);
+      out->columns[C.cc_status].u8[j] = static_cast<std::uint8_t>(cc.status);
+      if (cc.status != IkStatus::invalid_input) {
+        put1(C.cc_pos_err, j, cc.position_error);
+        put1(C.cc_rot_err, j, cc.rotation_error);
+        put_segments(C.cc_theta, j, cc.theta);
+        put_segments(C.cc_delta, j, cc.delta);
+        put1(C.cc_feed, j, cc.feed);
+        put1(C.cc_phi, j, cc.base_rotation);
+        put_rods(C.cc_rods, j, cc.rod_displacements);
+      }
+      if (C.cmd_pos_err >= 0 && cc.ok()) {
+        // The VC robot commanded with the CC actuation, under the same loads.
+        Conditions fc;
+        fc.actuation = Actuation::configuration(cc.theta, cc.delta);
+        fc.feed = cc.feed;
+        fc.base_rotation = cc.base_rotation;
+        fc.loads = ic.loads;
+        ResolvedConditions rc;
+        std::string err;
+        if (resolve_conditions(*robot, fc, &rc, &err)) {
+          Workspace& ws = w.iws->fk;
+          FkSolution f;
+          if (have_cmd_guess) f = solve_fk_resolved(*robot, ws, rc, &cmd_guess, study_.solver, FkOutputs{});
+          if (!f.summary.ok()) f = solve_fk_resolved(*robot, ws, rc, nullptr, study_.solver, FkOutputs{});
+          for (std::size_t c = 0; !f.summary.ok() && c < study_.cold.continuation.size(); ++c) {
+            const int stages = study_.cold.continuation[c];
+            FkGuess g;
+            bool have = false;
+            for (int k = 1; k <= stages; ++k) {
+              f = solve_fk_resolved(*robot, ws, k == stages ? rc : ramped(rc, static_cast<double>(k) / stages),
+                                    have ? &g : nullptr, study_.solver, FkOutputs{});
+              if (!f.summary.ok()) break;
+              g = f.as_guess();
+              have = true;
+            }
+          }
+          have_cmd_guess = f.summary.ok() && study_.cold.warm_start;
+          if (f.summary.ok()) {
+            const Pose& reached = frame_pose(f);
+            put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
+            if (C.cmd_rot_err >= 0) {
+              put1(C.cmd_rot_err, j, Eigen::AngleAxisd(ic.target.R.transpose() * reached.R).angle());
+            }
+            cmd_guess = f.as_guess();
+          }
+        }
+      }
+    }
+  }
+}
+
 void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
+  if (study_.kind == StudyKind::ik) {
+    solve_ik_row(row, w, out);
+    return;
+  }
   const std::vector<GridAxis>& axes = study_.axes;
   const std::size_t A = axes.size();
   const std::size_t Lrow = study_.row_length();
@@ -607,24 +940,8 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     };
 
     // The robot of this point (a design combination) and its scales in the workspace.
-    const Robot* robot = &base_robot_;
     std::size_t design = 0;
-    if (!design_axes_.empty()) {
-      design = design_index(w.idx);
-      if (!designs_.empty()) {
-        robot = designs_[design] ? &*designs_[design] : nullptr;
-      } else {
-        if (w.lazy_design != design) {
-          w.lazy_design = design;
-          try {
-            w.lazy.emplace(design_spec(w.idx), "design");
-          } catch (const InputError&) {
-            w.lazy.reset();
-          }
-        }
-        robot = w.lazy ? &*w.lazy : nullptr;
-      }
-    }
+    const Robot* robot = point_robot(w, &design);
     if (robot == nullptr) {
       invalid();
       continue;
@@ -844,6 +1161,22 @@ RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSo
     }
   };
 
+  // Pull-based runs: a worker takes rows from the source until it ends (or the run stops).
+  auto drain = [&](Worker& w) {
+    while (!stopping()) {
+      std::optional<std::size_t> r;
+      try {
+        r = pull();
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!worker_error) worker_error = std::current_exception();
+        halt = true;
+      }
+      if (!r) break;
+      do_row(*r, w);
+    }
+  };
+
   std::thread producer([&] {
     try {
       if (options.backend == Backend::tbb) {
@@ -855,21 +1188,7 @@ RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSo
             // One long-lived task per thread, each pulling rows until the source ends.
             tbb::parallel_for(
                 0, threads,
-                [&](int) {
-                  Worker& w = workers.local();
-                  while (!stopping()) {
-                    std::optional<std::size_t> r;
-                    try {
-                      r = pull();
-                    } catch (...) {
-                      std::lock_guard<std::mutex> lock(error_mutex);
-                      if (!worker_error) worker_error = std::current_exception();
-                      halt = true;
-                    }
-                    if (!r) break;
-                    do_row(*r, w);
-                  }
-                },
+                [&](int) { drain(workers.local()); },
                 tbb::simple_partitioner());
             return;
           }
@@ -891,18 +1210,7 @@ RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSo
         {
           Worker& w = workers[omp_get_thread_num()];
           if (next) {
-            while (!stopping()) {
-              std::optional<std::size_t> r;
-              try {
-                r = pull();
-              } catch (...) {
-                std::lock_guard<std::mutex> lock(error_mutex);
-                if (!worker_error) worker_error = std::current_exception();
-                halt = true;
-              }
-              if (!r) break;
-              do_row(*r, w);
-            }
+            drain(w);
           } else {
 #pragma omp for schedule(dynamic, 1)
             for (long i = 0; i < count; ++i) do_row(rows[i], w);

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "core/fk.hpp"
+#include "core/ik.hpp"
 #include "core/robot.hpp"
 #include "grids/study.hpp"
 
@@ -143,6 +144,10 @@ struct RunSummary {
   double points_per_second() const { return wall_seconds > 0 ? points_done / wall_seconds : 0; }
 };
 
+/// "N max_iterations, M diverged" (or for IK studies "N unreachable, ..."): the points
+/// of each status other than converged, or "none".
+std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& counts);
+
 /// Called on the calling thread for each finished row, in completion order. May throw:
 /// the run then stops (rows in flight are discarded) and run() rethrows.
 using RowSink = std::function<void(const RowResult&)>;
@@ -204,11 +209,19 @@ class Engine {
   /// engine would solve them. Returns false with a message for an invalid design.
   bool point_conditions(std::size_t flat, RobotSpec* robot, Conditions* conditions,
                         std::string* error) const;
+  /// IK studies: the robot and IK conditions (target, fixed feed / base rotation, loads)
+  /// of grid point `flat`, as the engine solves them.
+  bool point_ik_conditions(std::size_t flat, RobotSpec* robot, IkConditions* conditions,
+                           std::string* error) const;
 
   struct Worker;  ///< per-thread workspace (defined in engine.cpp)
 
  private:
   void solve_row(std::size_t row, Worker& w, RowResult* out) const;
+  void solve_ik_row(std::size_t row, Worker& w, RowResult* out) const;
+  /// The robot of the point at w.idx (nullptr for an invalid design) and its design index.
+  const Robot* point_robot(Worker& w, std::size_t* design) const;
+  IkConditions ik_conditions(const Robot& robot, const std::vector<std::size_t>& idx) const;
   RunSummary run_impl(const std::vector<std::size_t>* rows, const RowSource* next, std::size_t rows_total,
                       const EngineOptions& options, const RowSink& sink, const ProgressFn& progress,
                       const std::atomic<bool>* stop) const;

@@ -36,6 +36,32 @@ bool is_design(Target t) {
   }
 }
 
+bool is_ik_target(Target t) {
+  switch (t) {
+    case Target::target_x:
+    case Target::target_y:
+    case Target::target_z:
+    case Target::target_tilt:
+    case Target::target_tilt_azimuth:
+    case Target::target_roll:
+      return true;
+    default:
+      return false;
+  }
+}
+
+Eigen::Matrix3d target_orientation(double tilt, double azimuth, double roll) {
+  const Eigen::Vector3d k(-std::sin(azimuth), std::cos(azimuth), 0.0);
+  return (Eigen::AngleAxisd(tilt, k) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+}
+
+const char* status_name(StudyKind kind, int value) {
+  static const char* const fk[] = {"converged", "max_iterations", "diverged", "invalid_input"};
+  static const char* const ik[] = {"converged", "unreachable", "max_iterations", "invalid_input"};
+  if (value < 0 || value > 3) return "unknown";
+  return kind == StudyKind::ik ? ik[value] : fk[value];
+}
+
 int OutputSelection::recorded_samples() const {
   if (shape_samples > 0) return shape_samples;
   return discrepancy ? discrepancy_samples : 0;
@@ -262,6 +288,19 @@ std::optional<Parameter> resolve_parameter(const std::string& given, const Robot
   } else if (name == "end_effector_length") {
     p.target = Target::end_effector_length, p.dim = Dimension::length;
     p.long_name = "end-effector length L_ee";
+  } else if (name == "target_x" || name == "target_y" || name == "target_z") {
+    p.target = name == "target_x" ? Target::target_x : name == "target_y" ? Target::target_y : Target::target_z;
+    p.dim = Dimension::length;
+    p.long_name = std::string("IK target position, ") + name.back() + "_w component";
+  } else if (name == "target_tilt") {
+    p.target = Target::target_tilt, p.dim = Dimension::angle;
+    p.long_name = "IK target tilt: angle of its z axis from z_w";
+  } else if (name == "target_tilt_azimuth") {
+    p.target = Target::target_tilt_azimuth, p.dim = Dimension::angle;
+    p.long_name = "IK target tilt direction about z_w, from +x_w";
+  } else if (name == "target_roll") {
+    p.target = Target::target_roll, p.dim = Dimension::angle;
+    p.long_name = "IK target roll about its own z axis";
   } else {
     // Loads: tip/distributed by base name, ring loads as ring<i>_force / ring<i>_moment.
     for (const LoadName& l : kLoads) {
@@ -408,6 +447,9 @@ void check_domain(const Parameter& p, const std::vector<double>& values, const Y
       case Target::end_effector_length:
         ok = ok && v >= 0, expected = "a length >= 0 [m]";
         break;
+      case Target::target_tilt:
+        ok = ok && v >= 0 && v <= std::numbers::pi + 1e-12, expected = "a tilt angle in [0, 180] deg";
+        break;
       default:
         expected = "a finite value";
         break;
@@ -426,18 +468,34 @@ const std::set<std::string>& reserved_names() {
       "ring_position", "ring_rotation", "shape", "cc_shape", "rod_displacement",
       "cc_tip_position", "cc_tip_rotation", "tip_discrepancy", "tip_angle_discrepancy",
       "shape_discrepancy", "assumption3_error", "compliance", "directional_stiffness", "stable",
-      "min_stiffness_eigenvalue", "lumped_directional_stiffness", "lumped_couple_error", "done", "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist"};
+      "min_stiffness_eigenvalue", "lumped_directional_stiffness", "lumped_couple_error", "done",
+      "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist",
+      // IK studies
+      "theta", "delta", "position_error", "rotation_error", "reached_position", "reached_rotation",
+      "cc_status", "cc_iterations", "cc_theta", "cc_delta", "cc_feed", "cc_base_rotation",
+      "cc_rod_displacement", "cc_position_error", "cc_rotation_error", "cc_command_position_error",
+      "cc_command_rotation_error", "segment"};
   return names;
 }
 
-Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot) {
+Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot, StudyKind kind) {
   const YamlNode pn = entry.at("param");
   const std::string given = pn.as_string();
   std::string err;
   std::optional<Parameter> p = resolve_parameter(given, robot, &err);
+  if (p && kind == StudyKind::fk && is_ik_target(p->target)) {
+    pn.fail("'" + given + "' is a target pose parameter of IK studies: expected `kind: ik` at the "
+            "top of the study (with an `ik:` section) or an FK parameter such as theta1");
+  }
+  if (p && kind == StudyKind::ik &&
+      (p->target == Target::theta || p->target == Target::delta || p->target == Target::rod_displacement)) {
+    pn.fail("'" + given + "' is an actuation parameter, which an IK study solves for: expected a "
+            "target pose parameter (target_x, target_y, target_z, target_tilt, target_tilt_azimuth, "
+            "target_roll), feed, base_rotation, a load or a design parameter");
+  }
   if (!p) {
     if (err == "unknown parameter") {
-      const std::vector<std::string> names = parameter_names(robot);
+      const std::vector<std::string> names = parameter_names(robot, kind);
       std::string msg = "unknown parameter '" + given + "': expected one of " + join(names);
       if (const auto guess = closest_match(given, names)) msg += " (did you mean '" + *guess + "'?)";
       pn.fail(msg);
@@ -450,7 +508,7 @@ Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot) {
 }
 
 /// Reads one axis entry (not a zip): param, values and the optional direction.
-void read_member(const YamlNode& entry, const RobotSpec& robot, bool allow_name,
+void read_member(const YamlNode& entry, const RobotSpec& robot, StudyKind kind, bool allow_name,
                  const Conditions& fixed, Parameter* p, std::vector<double>* values) {
   entry.expect_map();
   if (allow_name) {
@@ -458,7 +516,7 @@ void read_member(const YamlNode& entry, const RobotSpec& robot, bool allow_name,
   } else {
     entry.check_keys({"param", "values", "linspace", "logspace", "direction"});
   }
-  *p = read_parameter(entry, robot);
+  *p = read_parameter(entry, robot, kind);
   if (const auto dir = entry.find("direction")) {
     if (p->target != Target::load_magnitude) {
       dir->fail("'direction' applies only to a load magnitude (e.g. tip_force), not to " + p->name);
@@ -561,8 +619,131 @@ void read_solver(const YamlNode& s, Study* study) {
   if (!o.IsValid(&err)) s.fail(err);
 }
 
-void read_outputs(const YamlNode& o, Study* study) {
+/// outputs: of an IK study.
+void read_ik_outputs(const YamlNode& o, Study* study) {
   o.expect_map();
+  for (const std::string& k : o.keys()) {
+    for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3",
+                                "stiffness", "lumped"}) {
+      if (k == fk_only) {
+        o.at(k).fail("output '" + k + "' belongs to FK studies; an IK study stores: solver, tip, "
+                     "tip_rotation, actuation, rod_displacements, cc, cc_command");
+      }
+    }
+  }
+  o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command"});
+  OutputSelection& s = study->outputs;
+  s.solver = o.boolean_or("solver", s.solver);
+  s.tip = o.boolean_or("tip", s.tip);
+  s.tip_rotation = o.boolean_or("tip_rotation", s.tip_rotation);
+  s.actuation = o.boolean_or("actuation", s.actuation);
+  s.rod_displacements = o.boolean_or("rod_displacements", s.rod_displacements);
+  s.cc = o.boolean_or("cc", s.cc);
+  s.cc_command = o.boolean_or("cc_command", s.cc_command);
+  if (s.cc_command && !s.cc) {
+    o.at("cc_command").fail("cc_command commands the VC robot with the CC IK's actuation, so it needs "
+                            "the CC IK: expected cc: true as well (or cc_command: false)");
+  }
+}
+
+/// The `ik:` section: target, orientation, frame, fixed/free feed and base rotation, IK options.
+void read_ik(const YamlNode& k, Study* s) {
+  k.expect_map();
+  k.check_keys({"target", "orientation", "frame", "feed", "base_rotation", "max_feed", "method",
+                "position_tolerance", "rotation_tolerance", "max_iterations", "integrator",
+                "steps_per_region", "continuation", "refine", "orientation_weight"});
+  IkStudy& ik = s->ik;
+  IkOptions& o = ik.options;
+  if (const auto t = k.find("target")) {
+    t->expect_map();
+    t->check_keys({"position", "tilt", "tilt_azimuth", "roll"});
+    if (const auto p = t->find("position")) ik.position = read_vec3(*p, Dimension::length);
+    ik.tilt = t->quantity_or("tilt", Dimension::angle, 0);
+    ik.tilt_azimuth = t->quantity_or("tilt_azimuth", Dimension::angle, 0);
+    ik.roll = t->quantity_or("roll", Dimension::angle, 0);
+    if (!(ik.tilt >= 0 && ik.tilt <= std::numbers::pi + 1e-12)) {
+      t->at("tilt").fail("tilt = " + written(t->at("tilt")) + " is invalid: expected an angle in [0, 180] deg");
+    }
+  }
+  if (const auto n = k.find("orientation")) {
+    const std::string v = n->as_choice({"full", "free"});
+    ik.orientation = v == "full";
+    if (!ik.orientation) {
+      if (const auto t = k.find("target")) {
+        for (const char* key : {"tilt", "tilt_azimuth", "roll"}) {
+          if (t->has(key)) {
+            t->at(key).fail(std::string(key) + " is set but orientation: free makes the targets "
+                            "position-only: expected one of the two");
+          }
+        }
+      }
+    }
+  }
+  if (const auto n = k.find("frame")) {
+    ik.frame = n->as_choice({"tip", "ring"}) == "tip" ? IkFrame::tip : IkFrame::ring_n;
+  }
+  auto fixed_or_free = [&](const char* key, Dimension dim, std::optional<double>* out) {
+    const auto n = k.find(key);
+    if (!n) return;
+    const std::string t = n->scalar_text(dim == Dimension::length ? "free or a feed length such as 40mm"
+                                                                  : "free or an angle such as 30deg");
+    if (t == "free") {
+      out->reset();
+    } else {
+      *out = n->as_quantity(dim);
+      if (!std::isfinite(**out) || (dim == Dimension::length && **out < 0)) {
+        n->fail(std::string(key) + " = " + t + " is invalid: expected free or " +
+                (dim == Dimension::length ? "a feed length >= 0" : "a finite angle"));
+      }
+    }
+  };
+  fixed_or_free("feed", Dimension::length, &ik.feed);
+  fixed_or_free("base_rotation", Dimension::angle, &ik.base_rotation);
+  if (const auto n = k.find("max_feed")) {
+    o.max_feed = n->as_quantity(Dimension::length);
+    if (!(o.max_feed >= 0)) n->fail("max_feed = " + written(*n) + " is invalid: expected a length >= 0");
+  }
+  if (const auto n = k.find("method")) {
+    const std::string m = n->as_choice({"auto", "tip_to_base", "dls"});
+    o.method = m == "auto" ? IkMethod::automatic : m == "tip_to_base" ? IkMethod::tip_to_base
+                                                                      : IkMethod::damped_least_squares;
+  }
+  auto positive = [&](const char* key, Dimension dim, double* out) {
+    if (const auto n = k.find(key)) {
+      *out = n->as_quantity(dim);
+      if (!(*out > 0)) n->fail(std::string(key) + " = " + written(*n) + " is invalid: expected a value > 0");
+    }
+  };
+  positive("position_tolerance", Dimension::length, &o.position_tolerance);
+  positive("rotation_tolerance", Dimension::angle, &o.rotation_tolerance);
+  o.max_iterations = k.integer_or("max_iterations", o.max_iterations, 1, 100000);
+  if (const auto n = k.find("integrator")) {
+    o.integrator = n->as_choice({"rk4", "euler"}) == "rk4" ? Integrator::rk4 : Integrator::euler;
+  }
+  o.steps_per_region = k.integer_or("steps_per_region", o.steps_per_region, 1, 10'000'000);
+  o.continuation = k.boolean_or("continuation", o.continuation);
+  o.refine = k.boolean_or("refine", o.refine);
+  if (const auto n = k.find("orientation_weight")) {
+    o.orientation_weight = n->as_quantity(Dimension::length);
+    if (!(o.orientation_weight >= 0)) {
+      n->fail("orientation_weight = " + written(*n) + " is invalid: expected a length >= 0 (0 = the robot's length)");
+    }
+  }
+  std::string err;
+  if (!o.IsValid(&err)) k.fail(err);
+}
+
+void read_outputs(const YamlNode& o, Study* study) {
+  if (study->kind == StudyKind::ik) {
+    read_ik_outputs(o, study);
+    return;
+  }
+  o.expect_map();
+  for (const char* ik_only : {"actuation", "cc_command"}) {
+    if (o.has(ik_only)) {
+      o.at(ik_only).fail(std::string("output '") + ik_only + "' belongs to IK studies (kind: ik)");
+    }
+  }
   o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
                 "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped"});
   OutputSelection& s = study->outputs;
@@ -739,16 +920,68 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
   }
 }
 
+/// Cross-checks of an IK study: a target position, orientation axes only for full-pose
+/// targets, the tip-to-base method only where it applies, no axis named like an output.
+void check_ik(const Study& s, const YamlNode& root, const std::vector<YamlNode>& axis_nodes) {
+  bool swept[3] = {false, false, false};
+  bool feed_axis = false, phi_axis = false;
+  for (std::size_t a = 0; a < s.axes.size(); ++a) {
+    for (const Parameter& p : s.axes[a].params) {
+      if (p.target == Target::target_x) swept[0] = true;
+      if (p.target == Target::target_y) swept[1] = true;
+      if (p.target == Target::target_z) swept[2] = true;
+      feed_axis |= p.target == Target::feed;
+      phi_axis |= p.target == Target::base_rotation;
+      if (!s.ik.orientation && (p.target == Target::target_tilt || p.target == Target::target_tilt_azimuth ||
+                                p.target == Target::target_roll)) {
+        axis_nodes[a].fail("axis " + p.name + " sweeps the target orientation but ik.orientation is free "
+                           "(position-only targets): expected orientation: full or no orientation axis");
+      }
+    }
+  }
+  const std::optional<YamlNode> ik = root.find("ik");
+  const bool has_position = ik && ik->find("target") && ik->at("target").has("position");
+  if (!has_position && !(swept[0] && swept[1] && swept[2])) {
+    const std::string missing = std::string(swept[0] ? "" : " target_x") + (swept[1] ? "" : " target_y") +
+                                (swept[2] ? "" : " target_z");
+    (ik ? *ik : root).fail("an IK study needs the target position: expected ik.target.position "
+                           "(e.g. [0, 0, 90] mm), which axes then override (not swept:" + missing + ")");
+  }
+  const bool feed_free = !s.ik.feed && !feed_axis;
+  const bool phi_free = !s.ik.base_rotation && !phi_axis;
+  if (s.ik.options.method == IkMethod::tip_to_base &&
+      (s.robot.segments.size() != 2 || !s.ik.orientation || !feed_free || !phi_free)) {
+    ik->at("method").fail("method tip_to_base needs 2 segments, full-pose targets and a free feed and "
+                          "base rotation (this study has " + std::to_string(s.robot.segments.size()) +
+                          " segment(s), orientation " + (s.ik.orientation ? "full" : "free") + ", feed " +
+                          (feed_free ? "free" : "fixed") + ", base rotation " + (phi_free ? "free" : "fixed") +
+                          "): expected auto or dls");
+  }
+  for (std::size_t a = 0; a < s.axes.size(); ++a) {
+    const std::string& name = s.axes[a].name;
+    if ((feed_free && name == "feed") || (phi_free && name == "base_rotation")) {
+      axis_nodes[a].fail("axis name '" + name + "' is taken by the IK output of the free " + name +
+                         ": rename the axis with name:");
+    }
+  }
+}
+
 }  // namespace
 
-std::vector<std::string> parameter_names(const RobotSpec& robot) {
+std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind) {
   const int n = static_cast<int>(robot.segments.size());
   std::vector<std::string> out;
-  for (int i = 1; i <= n; ++i) out.push_back("theta" + std::to_string(i));
-  for (int i = 1; i <= n; ++i) out.push_back("delta" + std::to_string(i));
-  for (int i = 1; i <= n; ++i)
-    for (std::size_t j = 1; j <= robot.segments[i - 1].rods.size(); ++j)
-      out.push_back(std::string("q").append(std::to_string(i)).append("_").append(std::to_string(j)));
+  if (kind == StudyKind::ik) {
+    for (const char* t : {"target_x", "target_y", "target_z", "target_tilt", "target_tilt_azimuth", "target_roll"}) {
+      out.push_back(t);
+    }
+  } else {
+    for (int i = 1; i <= n; ++i) out.push_back("theta" + std::to_string(i));
+    for (int i = 1; i <= n; ++i) out.push_back("delta" + std::to_string(i));
+    for (int i = 1; i <= n; ++i)
+      for (std::size_t j = 1; j <= robot.segments[i - 1].rods.size(); ++j)
+        out.push_back(std::string("q").append(std::to_string(i)).append("_").append(std::to_string(j)));
+  }
   out.push_back("feed");
   out.push_back("base_rotation");
   std::vector<std::string> loads = {"tip_force", "tip_moment", "distributed_force", "distributed_moment"};
@@ -780,8 +1013,12 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
               "axes, outputs");
   }
   root.expect_map();
-  root.check_keys({"name", "description", "robot", "conditions", "solver", "axes", "outputs"});
+  root.check_keys({"kind", "name", "description", "robot", "conditions", "ik", "solver", "axes", "outputs"});
   Study s;
+  if (const auto k = root.find("kind")) s.kind = k->as_choice({"fk", "ik"}) == "ik" ? StudyKind::ik : StudyKind::fk;
+  if (s.kind == StudyKind::fk && root.has("ik")) {
+    root.at("ik").fail("an `ik:` section needs `kind: ik` at the top of the study (this is an FK study)");
+  }
   s.source = source_name;
   s.config_text = text;
   s.name = root.string_or("name", fs::path(source_name).stem().string());
@@ -811,6 +1048,19 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
   const Robot base(s.robot, s.robot_source);
 
   std::optional<YamlNode> rods_node;
+  if (const auto c = root.find("conditions"); c && s.kind == StudyKind::ik) {
+    c->expect_map();
+    for (const char* key : {"theta", "delta", "rods", "feed", "base_rotation"}) {
+      if (c->has(key)) {
+        c->at(key).fail(std::string("conditions.") + key + " does not apply to an IK study, which " +
+                        (std::string(key) == "feed" || std::string(key) == "base_rotation"
+                             ? "takes a fixed " + std::string(key) + " as ik." + key + " (default: free)"
+                             : std::string("solves for the actuation")) +
+                        ": expected only loads in conditions");
+      }
+    }
+  }
+  if (const auto k = root.find("ik")) read_ik(*k, &s);
   if (const auto c = root.find("conditions")) {
     read_conditions(*c, s.robot, &s.conditions, &rods_node);
   } else {
@@ -840,7 +1090,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
       for (const YamlNode& m : zip->items()) {
         Parameter p;
         std::vector<double> v;
-        read_member(m, s.robot, false, s.conditions, &p, &v);
+        read_member(m, s.robot, s.kind, false, s.conditions, &p, &v);
         if (!ax.values.empty() && v.size() != ax.values.front().size()) {
           m.fail("zipped parameter " + p.name + " has " + std::to_string(v.size()) +
                  " values, expected as many as " + ax.params.front().name + " (" +
@@ -852,7 +1102,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
     } else {
       Parameter p;
       std::vector<double> v;
-      read_member(an, s.robot, true, s.conditions, &p, &v);
+      read_member(an, s.robot, s.kind, true, s.conditions, &p, &v);
       ax.params.push_back(p);
       ax.values.push_back(std::move(v));
     }
@@ -884,6 +1134,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
     s.conditions.actuation = Actuation::rods(std::move(q));
   }
   check_axes(s, axes_node, axis_nodes);
+  if (s.kind == StudyKind::ik) check_ik(s, root, axis_nodes);
 
   // The fixed conditions must be valid for the base robot (e.g. differential rods).
   {

@@ -21,6 +21,7 @@
 
 #include "core/conditions.hpp"
 #include "core/fk.hpp"
+#include "core/ik.hpp"
 #include "core/robot.hpp"
 #include "core/units.hpp"
 
@@ -58,10 +59,44 @@ enum class Target {
   stem_stiffness,          ///< K_C [N m^2]
   stem_stiffness_rel_rod,  ///< K_C as a multiple of EI of a segment-1 rod at that point [-]
   end_effector_length,     ///< L_ee [m]
+  // Target pose of an IK study (kind: ik).
+  target_x,             ///< target position, x_w component [m]
+  target_y,             ///< target position, y_w component [m]
+  target_z,             ///< target position, z_w component [m]
+  target_tilt,          ///< angle of the target's z axis from z_w [rad]
+  target_tilt_azimuth,  ///< direction of that tilt about z_w, from +x_w towards +y_w [rad]
+  target_roll,          ///< rotation of the target about its own z axis [rad]
 };
 
 /// True for the design targets (they change the Robot).
 bool is_design(Target t);
+/// True for the IK target pose parameters (target_x .. target_roll).
+bool is_ik_target(Target t);
+
+/// What a study solves at each grid point.
+enum class StudyKind {
+  fk,  ///< forward kinematics: the actuation is given, the shape is solved for (default)
+  ik,  ///< inverse kinematics: the target pose is given, the actuation is solved for
+};
+
+/// Orientation of an IK target from its tilt, tilt azimuth and roll:
+///   R_g = Rot(k, tilt) Rz(roll),  k = (-sin azimuth, cos azimuth, 0),
+/// so that the target's z axis points at polar angle `tilt` from z_w and azimuth
+/// `azimuth` about z_w (from +x_w towards +y_w), and `roll` turns the target about that
+/// axis. tilt = roll = 0 is the identity (the straight robot's tip orientation).
+Eigen::Matrix3d target_orientation(double tilt, double azimuth, double roll);
+
+/// The fixed part of an IK study (section `ik:`); axes override the target components.
+struct IkStudy {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< target position p_g [m]
+  double tilt = 0, tilt_azimuth = 0, roll = 0;         ///< target orientation [rad]
+  bool orientation = true;  ///< false: position-only targets (no orientation axes allowed)
+  IkFrame frame = IkFrame::tip;
+  /// Fixed feed / base rotation; nullopt = an unknown of the IK (free). A feed or
+  /// base_rotation axis fixes them per point.
+  std::optional<double> feed, base_rotation;
+  IkOptions options;  ///< method, tolerances, iteration budget, max_feed, steps
+};
 
 /// One swept parameter, resolved against the robot.
 struct Parameter {
@@ -108,6 +143,12 @@ struct OutputSelection {
   /// lumped_directional_stiffness [xyz], lumped_couple_error: the lumped Cosserat rod bent
   /// to the same tip orientation (core/lumped_rod.hpp; one-segment robots at feed 0)
   bool lumped = false;
+  // IK studies only.
+  bool actuation = true;    ///< theta, delta [segment] and (when free) feed, base_rotation
+  /// cc_command_position_error, cc_command_rotation_error: how far the VC robot's target
+  /// frame lands from the target when commanded with the CC IK's actuation (one VC FK
+  /// solve per point; needs cc).
+  bool cc_command = false;
   /// Samples the VC solve must record: shape_samples, or discrepancy_samples when only
   /// the discrepancy needs them; 0 when none.
   int recorded_samples() const;
@@ -126,6 +167,7 @@ struct ColdStartOptions {
 
 /// A loaded, validated study.
 struct Study {
+  StudyKind kind = StudyKind::fk;
   std::string name;         ///< title
   std::string description;  ///< free text
   std::string source;       ///< file path, or the name of an embedded study
@@ -137,6 +179,7 @@ struct Study {
   ColdStartOptions cold;
   std::vector<GridAxis> axes;  ///< outermost first; the last is the row
   OutputSelection outputs;
+  IkStudy ik;               ///< kind == ik: target, fixed feed/base rotation, IK options
 
   std::size_t row_length() const;   ///< size of the last axis
   std::size_t row_count() const;    ///< product of the other axis sizes (1 if one axis)
@@ -163,8 +206,14 @@ const char* default_study_yaml();
 inline constexpr const char* kDefaultStudySource = "configs/studies/default.yaml (embedded)";
 
 /// Every parameter name an axis accepts for a robot of `segments` segments, e.g. for
-/// help texts: "theta1", "delta1", "q1_1", ..., "tip_force_x", ...
-std::vector<std::string> parameter_names(const RobotSpec& robot);
+/// help texts: "theta1", "delta1", "q1_1", ..., "tip_force_x", ... (for kind ik the
+/// target pose parameters target_x .. target_roll replace the actuation).
+std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind = StudyKind::fk);
+
+/// Names of the status values of a study kind, in value order (the CF flag_meanings):
+/// fk: converged max_iterations diverged invalid_input; ik: converged unreachable
+/// max_iterations invalid_input.
+const char* status_name(StudyKind kind, int value);
 
 /// UDUNITS string of the SI unit of `dim` ("m", "rad", "N m", "1", ...).
 std::string udunits(Dimension dim);

@@ -61,6 +61,7 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
       "map " + t + " tip_discrepancy --x delta --y theta1",
       "shapes " + t,  // this study has no shapes
       "map " + t + " tip_position --x delta1 --y theta1",
+      "reach " + f + " --x delta1 --y theta1 --var iterations",  // not a status variable
   };
   const CommandResult r = run_cases(dir, cases);
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -82,7 +83,8 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
            "rc=2 vcmap-plot: error: no axis 'delta' in the file; axes: delta1, tip_force_y, theta1",
            "rc=2 vcmap-plot: error: no variable 'shape' in the file",
            "rc=2 vcmap-plot: error: 'tip_position' still has dimensions xyz after selection: add --sel xyz=... or "
-           "--reduce"})
+           "--reduce",
+           "rc=2 vcmap-plot: error: 'iterations' has no flag_meanings attribute: not a status variable"})
     EXPECT_NE(r.output.find(needle), std::string::npos) << needle << "\n" << r.output;
   EXPECT_EQ(r.output.find("Traceback"), std::string::npos) << r.output;
   std::ifstream pdf(dir / "map.pdf", std::ios::binary);
@@ -94,7 +96,7 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
 TEST(PlotScript, LauncherRuns) {
   const CommandResult r = run_command(plot_cmd() + " --help");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("{list,map,shapes,stiffness,workspace}"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("{list,map,shapes,stiffness,workspace,reach}"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -218,6 +218,29 @@ TEST_F(RunCli, FilesAreIdenticalAcrossBackendsAndThreads) {
   EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
 }
 
+TEST_F(RunCli, IkStudyValidatesRunsAndIsIdenticalAcrossBackends) {
+  const std::string study = kStudies + "small_ik.yaml";
+  const Result v = run({"validate", study}, dir_);
+  ASSERT_EQ(v.code, 0) << v.err;
+  EXPECT_NE(v.out.find("kind: ik"), std::string::npos) << v.out;
+  EXPECT_NE(v.out.find("\n162 points\n"), std::string::npos) << v.out;
+  const Result r = run({"run", study, "-o", "ik1.h5", "--threads", "1"}, dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The summary names IK statuses, never the FK ones.
+  EXPECT_NE(r.err.find("unreachable"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("diverged"), std::string::npos) << r.err;
+  ASSERT_EQ(run({"run", study, "-o", "ik2.h5", "--threads", "2", "--backend", "openmp", "-q"}, dir_).code, 0);
+  const std::string cmp = compare_h5(dir_ / "ik1.h5", dir_ / "ik2.h5", dir_);
+  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
+  const Result info = run({"info", "ik1.h5"}, dir_);
+  EXPECT_EQ(info.code, 0) << info.err;
+  EXPECT_NE(info.out.find("unreachable"), std::string::npos) << info.out;
+  const Result bad = run({"validate", kTestStudies + "bad_ik.yaml"}, dir_);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("bad_ik.yaml:8: key axes[0].param: 'theta1' is an actuation parameter"), std::string::npos)
+      << bad.err;
+}
+
 TEST_F(RunCli, KillMinus9ThenResumeGivesIdenticalDatasets) {
   const std::string study = kTestStudies + "cli_long.yaml";
   ASSERT_EQ(run({"run", study, "-o", "ref.h5", "-q"}, dir_).code, 0);
@@ -301,6 +324,8 @@ TEST_F(RunCli, PlotsRenderForTheShippedSmallStudies) {
       {"small_workspace", "shapes F --sel feed=0.04 --max 8 --color theta1"},
       {"small_design", "map F tip_discrepancy --x pitch_radius --y rod_diameter --sel theta1=1.57 --sel rod_total_length=0.7"},
       {"fig7_stiffness", "stiffness F --x theta1 --sel length1=0.04 --logy"},
+      {"small_ik", "reach F --x target_x --y target_y --sel tip_force=0.196"},
+      {"small_ik", "map F cc_command_position_error --x target_x --y target_y --sel tip_force=0"},
   };
   int k = 0;
   for (const Case& c : cases) {

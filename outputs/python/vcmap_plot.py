@@ -10,6 +10,7 @@ with -o (PNG or PDF, chosen by the extension):
   vcmap-plot shapes    out.h5 [--sel delta1=0.6 ...] [--max 40] [--color tip_discrepancy]
   vcmap-plot stiffness out.h5 --x delta1 [--sel theta1=0] [--var directional_stiffness]
   vcmap-plot workspace out.h5 [--color tip_discrepancy]
+  vcmap-plot reach     ik.h5 --x target_x --y target_y [--sel tip_force=0] [--cc cc_status]
 
 Points whose status is not 0 (converged) are masked (drawn grey in maps, left out
 elsewhere); points never computed read as NaN and are masked too. Axes not given with
@@ -34,6 +35,10 @@ def load_modules():
     import matplotlib.pyplot as _plt
     import numpy as _np
     import xarray as _xr
+
+    import matplotlib.colors  # noqa: F401  (reach: ListedColormap, BoundaryNorm)
+    import matplotlib.lines  # noqa: F401
+    import matplotlib.patches  # noqa: F401
 
     np, xr, plt, matplotlib = _np, _xr, _plt, _matplotlib
 
@@ -363,6 +368,47 @@ def cmd_workspace(ds, args):
     return fig
 
 
+def cmd_reach(ds, args):
+    """Reachability map of an IK study: each point coloured by its status category
+    (flag_meanings of the status variable), with the CC model's reachable region
+    outlined when the file has a CC status."""
+    st = require_var(ds, args.var)
+    x, y = require_axis(ds, args.x), require_axis(ds, args.y)
+    if x == y:
+        raise PlotError("--x and --y are both '%s'" % x)
+    meanings = str(st.attrs.get("flag_meanings", "")).split()
+    values = [int(v) for v in np.atleast_1d(st.attrs.get("flag_values", range(len(meanings))))]
+    if not meanings:
+        raise PlotError("'%s' has no flag_meanings attribute: not a status variable" % args.var)
+    sel = parse_sel(args.sel)
+    da, desc = select(ds, st, sel, keep=(x, y))
+    grid = da.transpose(y, x).values.astype(float)
+    grid[grid == 255] = np.nan  # not computed
+    colors = ["#2b8a3e", "#e8590c", "#f2c14e", "#868e96"]
+    cmap = matplotlib.colors.ListedColormap(colors[:len(values)])
+    cmap.set_bad("white")
+    norm = matplotlib.colors.BoundaryNorm([v - 0.5 for v in values] + [values[-1] + 0.5], cmap.N)
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    xs, ys = ds[x].values, ds[y].values
+    ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), cmap=cmap, norm=norm, shading="nearest")
+    handles = [matplotlib.patches.Patch(color=colors[i], label="%s (%d)" % (m, int(np.sum(grid == values[i]))))
+               for i, m in enumerate(meanings) if i < len(colors)]
+    if args.cc and args.cc in ds.data_vars:
+        cc, _ = select(ds, ds[args.cc], sel, keep=(x, y))
+        reach = (cc.transpose(y, x).values == 0).astype(float)
+        if 0 < reach.sum() < reach.size and len(xs) > 1 and len(ys) > 1:
+            ax.contour(xs, ys, reach, levels=[0.5], colors="k", linewidths=1.5)
+        handles.append(matplotlib.lines.Line2D([], [], color="k", label="CC model reachable (inside), %d"
+                                               % int(reach.sum())))
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=8)
+    ax.set_xlabel(label(ds[x], x))
+    ax.set_ylabel(label(ds[y], y))
+    ax.set_aspect("equal" if ds[x].attrs.get("units") == ds[y].attrs.get("units") else "auto")
+    ax.set_title(args.title or "%s%s" % (st.attrs.get("long_name", args.var), " (" + desc + ")" if desc else ""),
+                 fontsize=9)
+    return fig
+
+
 # ---- command line ---------------------------------------------------------------------------
 
 
@@ -405,11 +451,17 @@ def build_parser():
     w.add_argument("--var", default="tip_position", help="tip positions [..., xyz] (default: tip_position)")
     w.add_argument("--color", default="tip_discrepancy", help="colour by a per-point variable or a grid axis ('' for none)")
     w.add_argument("--max", type=int, default=0, help="draw at most this many points (0: all)")
+
+    r = sub.add_parser("reach", parents=[common], help="reachability map of an IK study over two axes")
+    r.add_argument("--x", required=True, help="axis along x (e.g. target_x)")
+    r.add_argument("--y", required=True, help="axis along y (e.g. target_y)")
+    r.add_argument("--var", default="status", help="status variable with flag_meanings (default: status)")
+    r.add_argument("--cc", default="cc_status", help="CC status whose reachable region is outlined ('' for none)")
     return p
 
 
 COMMANDS = {"list": cmd_list, "map": cmd_map, "shapes": cmd_shapes, "stiffness": cmd_stiffness,
-            "workspace": cmd_workspace}
+            "workspace": cmd_workspace, "reach": cmd_reach}
 
 
 def main(argv=None):
