@@ -19,36 +19,17 @@
 #include "grids/engine.hpp"
 #include "grids/row_queue.hpp"
 #include "grids/study.hpp"
+#include "grid_test_support.hpp"
 
 namespace vcmap::grid {
 namespace {
 
+using testing::bitwise_equal;
+using testing::run_rows;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Study load(const std::string& text) { return load_study_yaml(text, "test.yaml"); }
-
-/// Rows of a run, by row index.
-std::map<std::size_t, RowResult> run_rows(const Engine& e, Backend b, int threads,
-                                          RunSummary* summary = nullptr) {
-  std::map<std::size_t, RowResult> rows;
-  EngineOptions o;
-  o.backend = b;
-  o.threads = threads;
-  const RunSummary s = e.run_all(o, [&](const RowResult& r) { rows[r.row] = r; });
-  if (summary) *summary = s;
-  return rows;
-}
-
-bool bitwise_equal(const RowResult& a, const RowResult& b) {
-  if (a.columns.size() != b.columns.size()) return false;
-  for (std::size_t v = 0; v < a.columns.size(); ++v) {
-    const auto& x = a.columns[v];
-    const auto& y = b.columns[v];
-    if (x.f64.size() != y.f64.size() || x.u8 != y.u8 || x.i32 != y.i32) return false;
-    if (!x.f64.empty() && std::memcmp(x.f64.data(), y.f64.data(), 8 * x.f64.size()) != 0) return false;
-  }
-  return true;
-}
 
 /// A small but complete study: the paper robot under load, several outputs.
 const char* kMixedStudy = R"(

@@ -8,7 +8,6 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <cstring>
 #include <map>
 #include <numbers>
 #include <string>
@@ -18,32 +17,18 @@
 #include "core/ik.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
+#include "grid_test_support.hpp"
 
 namespace vcmap::grid {
 namespace {
 
+using testing::bitwise_equal;
+using testing::error_of;
+using testing::run_rows;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Study load(const std::string& text) { return load_study_yaml(text, "ik.yaml"); }
-
-std::string error_of(const std::string& text) {
-  try {
-    load_study_yaml(text, "bad.yaml");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-std::map<std::size_t, RowResult> run_rows(const Engine& e, Backend b, int threads, RunSummary* sum = nullptr) {
-  std::map<std::size_t, RowResult> rows;
-  EngineOptions o;
-  o.backend = b;
-  o.threads = threads;
-  const RunSummary s = e.run_all(o, [&](const RowResult& r) { rows[r.row] = r; });
-  if (sum) *sum = s;
-  return rows;
-}
 
 /// Column `name` of a row (f64), values of point j.
 const double* values(const Engine& e, const RowResult& r, const char* name, std::size_t j) {
@@ -232,19 +217,7 @@ TEST(IkStudy, BitIdenticalForAnyThreadCountAndBackend) {
   for (const auto& [backend, threads] : {std::pair{Backend::tbb, 2}, std::pair{Backend::openmp, 2}}) {
     const auto other = run_rows(e, backend, threads);
     ASSERT_EQ(other.size(), ref.size());
-    for (const auto& [row, r] : ref) {
-      const RowResult& o = other.at(row);
-      ASSERT_EQ(o.columns.size(), r.columns.size());
-      for (std::size_t v = 0; v < r.columns.size(); ++v) {
-        SCOPED_TRACE(e.layout().variables[v].name);
-        EXPECT_EQ(r.columns[v].u8, o.columns[v].u8);
-        EXPECT_EQ(r.columns[v].i32, o.columns[v].i32);
-        ASSERT_EQ(r.columns[v].f64.size(), o.columns[v].f64.size());
-        if (!r.columns[v].f64.empty()) {
-          EXPECT_EQ(std::memcmp(r.columns[v].f64.data(), o.columns[v].f64.data(), 8 * r.columns[v].f64.size()), 0);
-        }
-      }
-    }
+    for (const auto& [row, r] : ref) EXPECT_TRUE(bitwise_equal(r, other.at(row))) << "row " << row;
   }
 }
 

@@ -6,7 +6,6 @@
 //
 // Open MPI's run-as-root and oversubscription settings are set here, in the environment
 // of the mpirun child only.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -17,12 +16,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "cli_test_support.hpp"
 #include "outputs/study_writer.hpp"
 
 namespace vcmap {
@@ -35,90 +34,35 @@ const char* kMpiexec = VCMAP_MPIEXEC;
 const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";
 const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-struct Child {
-  pid_t pid = -1;  ///< also the process group of the child and everything it starts
-  fs::path out, err;
-};
+using cli_testing::Child;
+using cli_testing::compare_h5;
+using cli_testing::Result;
+using cli_testing::slurp;
 
 /// Starts `vcmap args...`, under `mpiexec -n ranks` when ranks > 0, in a new process group.
 Child spawn(int ranks, const std::vector<std::string>& args, const fs::path& dir) {
-  static int counter = 0;
-  Child c;
-  const std::string tag = std::to_string(getpid()) + "_" + std::to_string(++counter);
-  c.out = dir / ("stdout_" + tag + ".txt");
-  c.err = dir / ("stderr_" + tag + ".txt");
-  std::vector<std::string> argv_s;
+  std::vector<std::string> argv;
   if (ranks > 0) {
-    argv_s = {kMpiexec, "-n", std::to_string(ranks)};
-    if (ranks > 2) argv_s.push_back("--oversubscribe");
+    argv = {kMpiexec, "-n", std::to_string(ranks)};
+    if (ranks > 2) argv.push_back("--oversubscribe");
   }
-  argv_s.push_back(kExe);
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  c.pid = fork();
-  if (c.pid == 0) {
-    setpgid(0, 0);
-    if (chdir(dir.c_str()) != 0) _exit(127);
-    const int o = open(c.out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = open(c.err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(o, 1);
-    dup2(e, 2);
-    // The test harness's own settings for Open MPI (root in CI containers, 3 ranks on 2 cores).
-    setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
-    setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-    setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 1);
-    std::vector<char*> argv;
-    for (std::string& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  setpgid(c.pid, c.pid);
-  return c;
+  argv.push_back(kExe);
+  argv.insert(argv.end(), args.begin(), args.end());
+  // The test harness's own settings for Open MPI (root in CI containers, 3 ranks on 2 cores).
+  return cli_testing::spawn_process(argv, dir, /*new_group=*/true,
+                                    {{"OMPI_ALLOW_RUN_AS_ROOT", "1"},
+                                     {"OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1"},
+                                     {"OMPI_MCA_rmaps_base_oversubscribe", "1"}});
 }
 
-int wait_for(const Child& c) {
-  int status = 0;
-  waitpid(c.pid, &status, 0);
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using cli_testing::wait_for;
 
 Result run(int ranks, const std::vector<std::string>& args, const fs::path& dir) {
-  const Child c = spawn(ranks, args, dir);
-  Result r;
-  r.code = wait_for(c);
-  r.out = slurp(c.out);
-  r.err = slurp(c.err);
-  return r;
+  return cli_testing::finish(spawn(ranks, args, dir));
 }
 
 bool wait_progress(const Child& c, double percent) {
-  const std::regex re(R"(progress: ([0-9.]+)%)");
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::string err = slurp(c.err);
-    double best = -1;
-    for (auto it = std::sregex_iterator(err.begin(), err.end(), re); it != std::sregex_iterator(); ++it)
-      best = std::max(best, std::stod((*it)[1].str()));
-    if (best >= percent) return true;
-    int status = 0;
-    if (waitpid(c.pid, &status, WNOHANG) == c.pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
+  return cli_testing::wait_progress(c, percent, std::chrono::seconds(120));
 }
 
 /// The children of `pid` (Open MPI starts each rank in a process group of its own).
@@ -150,30 +94,6 @@ bool all_gone(const std::vector<pid_t>& pids, std::chrono::seconds timeout = std
   return false;
 }
 
-/// Every dataset of `a` and `b` equal: names, shapes, dtypes and bytes (h5py).
-std::string compare_h5(const fs::path& a, const fs::path& b, const fs::path& dir) {
-  const fs::path script = dir / "compare.py";
-  std::ofstream(script) << R"(import sys, h5py, numpy as np
-a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
-na = [n for n in a if isinstance(a[n], h5py.Dataset)]
-nb = [n for n in b if isinstance(b[n], h5py.Dataset)]
-if na != nb:
-    print("names differ", na, nb); sys.exit(1)
-for n in na:
-    x, y = a[n][()], b[n][()]
-    if a[n].dtype != b[n].dtype or np.shape(x) != np.shape(y):
-        print("dtype/shape differ", n); sys.exit(1)
-    same = list(x) == list(y) if x.dtype.kind == "O" else x.tobytes() == y.tobytes()
-    if not same:
-        print("values differ", n); sys.exit(1)
-print("equal", len(na))
-)";
-  const std::string cmd = "/usr/bin/python3 " + script.string() + " " + a.string() + " " + b.string() + " > " +
-                          (dir / "compare.txt").string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return slurp(dir / "compare.txt") + (rc == 0 ? "" : " (exit " + std::to_string(rc) + ")");
-}
-
 class MpiRunCli : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -185,27 +105,34 @@ class MpiRunCli : public ::testing::Test {
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(dir_);
   }
+  /// Runs `study` on `ranks` ranks into `name` (plus `extra` flags) and checks the file
+  /// equals the single-process `ref.h5` (run first if missing). Returns the MPI run.
+  Result ranks_equal_single_process(const std::string& study, int ranks, const std::string& name,
+                                    const std::vector<std::string>& extra = {}) {
+    if (!fs::exists(dir_ / "ref.h5")) {
+      const Result ref = run(0, {"run", study, "-o", "ref.h5", "-q"}, dir_);
+      EXPECT_EQ(ref.code, 0) << ref.err;
+    }
+    std::vector<std::string> args = {"run", study, "-o", name, "--threads", "1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Result r = run(ranks, args, dir_);
+    EXPECT_EQ(r.code, 0) << r.err;
+    const std::string cmp = compare_h5(dir_ / "ref.h5", dir_ / name, dir_);
+    EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
+    return r;
+  }
   fs::path dir_;
 };
 
 TEST_F(MpiRunCli, TwoAndThreeRanksEqualASingleProcessRun) {
   const std::string study = kStudies + "small_discrepancy.yaml";
-  const Result ref = run(0, {"run", study, "-o", "ref.h5", "-q"}, dir_);
-  ASSERT_EQ(ref.code, 0) << ref.err;
-  const Result two = run(2, {"run", study, "-o", "n2.h5", "--threads", "1"}, dir_);
-  ASSERT_EQ(two.code, 0) << two.err;
+  const Result two = ranks_equal_single_process(study, 2, "n2.h5");
   EXPECT_NE(two.err.find("mpi: 2 rank(s) x 1 thread(s)"), std::string::npos) << two.err;
   EXPECT_NE(two.err.find("dynamic distribution"), std::string::npos) << two.err;
   EXPECT_NE(two.out.find("wrote n2.h5"), std::string::npos) << two.out;
   EXPECT_FALSE(fs::exists(dir_ / "n2.h5.partial"));
-  std::string cmp = compare_h5(dir_ / "ref.h5", dir_ / "n2.h5", dir_);
-  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
-
-  const Result three = run(3, {"run", study, "-o", "n3.h5", "--threads", "1", "--distribution", "static"}, dir_);
-  ASSERT_EQ(three.code, 0) << three.err;
+  const Result three = ranks_equal_single_process(study, 3, "n3.h5", {"--distribution", "static"});
   EXPECT_NE(three.err.find("static distribution"), std::string::npos) << three.err;
-  cmp = compare_h5(dir_ / "ref.h5", dir_ / "n3.h5", dir_);
-  EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
 
   // The finished file is what the serial program reads and refuses to overwrite.
   const out::StudyState st = out::read_state(dir_ / "n3.h5");
@@ -213,6 +140,11 @@ TEST_F(MpiRunCli, TwoAndThreeRanksEqualASingleProcessRun) {
   const Result again = run(2, {"run", study, "-o", "n3.h5"}, dir_);
   EXPECT_NE(again.code, 0);
   EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
+}
+
+TEST_F(MpiRunCli, IkStudyOnTwoRanksEqualsASingleProcessRun) {
+  const Result two = ranks_equal_single_process(kStudies + "small_ik.yaml", 2, "n2.h5");
+  EXPECT_NE(two.err.find("unreachable"), std::string::npos) << two.err;  // IK status names
 }
 
 TEST_F(MpiRunCli, KilledRunIsResumedWithAnotherRankCount) {

@@ -2,7 +2,6 @@
 // itself: output, overwrite refusal, backend invariance of the files, kill -9 and SIGINT
 // of a child run followed by --resume (datasets compared with /usr/bin/python3 + h5py),
 // and refusal to resume a changed study.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -12,12 +11,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "cli_test_support.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "outputs/study_writer.hpp"
@@ -35,107 +34,24 @@ const char* kExe = VCMAP_BINARY_DIR "/analyzer/vcmap";
 const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";
 const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using cli_testing::Child;
+using cli_testing::compare_h5;
+using cli_testing::Result;
+using cli_testing::slurp;
 
-/// A child process running vcmap with stdout/stderr redirected to files.
-struct Child {
-  pid_t pid = -1;
-  fs::path out, err;
-};
-
+/// vcmap with `args`, its output in files under `dir`.
 Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
-  static int counter = 0;
-  Child c;
-  const std::string tag = std::to_string(getpid()) + "_" + std::to_string(++counter);
-  c.out = dir / ("stdout_" + tag + ".txt");
-  c.err = dir / ("stderr_" + tag + ".txt");
-  std::vector<std::string> argv_s = {kExe};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  c.pid = fork();
-  if (c.pid == 0) {
-    if (chdir(dir.c_str()) != 0) _exit(127);
-    const int o = open(c.out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = open(c.err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(o, 1);
-    dup2(e, 2);
-    std::vector<char*> argv;
-    for (std::string& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(kExe, argv.data());
-    _exit(127);
-  }
-  return c;
+  std::vector<std::string> argv = {kExe};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return cli_testing::spawn_process(argv, dir);
 }
 
-/// Exit code, or 128 + signal for a killed child.
-int wait_for(const Child& c) {
-  int status = 0;
-  waitpid(c.pid, &status, 0);
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
+using cli_testing::wait_for;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+Result run(const std::vector<std::string>& args, const fs::path& dir) { return cli_testing::finish(spawn(args, dir)); }
 
-Result run(const std::vector<std::string>& args, const fs::path& dir) {
-  const Child c = spawn(args, dir);
-  Result r;
-  r.code = wait_for(c);
-  r.out = slurp(c.out);
-  r.err = slurp(c.err);
-  return r;
-}
-
-/// Waits until the child's progress lines report at least `percent`, or it exits.
 bool wait_progress(const Child& c, double percent) {
-  const std::regex re(R"(progress: ([0-9.]+)%)");
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::string err = slurp(c.err);
-    double best = -1;
-    for (auto it = std::sregex_iterator(err.begin(), err.end(), re); it != std::sregex_iterator(); ++it) {
-      best = std::max(best, std::stod((*it)[1].str()));
-    }
-    if (best >= percent) return true;
-    int status = 0;
-    if (waitpid(c.pid, &status, WNOHANG) == c.pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
-
-/// Runs /usr/bin/python3 with h5py: every dataset of `a` and `b` equal (same names, shapes,
-/// dtypes and bytes). Returns the script's output ("equal N" on success).
-std::string compare_h5(const fs::path& a, const fs::path& b, const fs::path& dir) {
-  const fs::path script = dir / "compare.py";
-  std::ofstream(script) << R"(import sys, h5py, numpy as np
-a, b = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "r")
-na = [n for n in a if isinstance(a[n], h5py.Dataset)]
-nb = [n for n in b if isinstance(b[n], h5py.Dataset)]
-if na != nb:
-    print("names differ", na, nb); sys.exit(1)
-for n in na:
-    x, y = a[n][()], b[n][()]
-    if a[n].dtype != b[n].dtype or np.shape(x) != np.shape(y):
-        print("dtype/shape differ", n); sys.exit(1)
-    same = list(x) == list(y) if x.dtype.kind == "O" else x.tobytes() == y.tobytes()
-    if not same:
-        print("values differ", n); sys.exit(1)
-print("equal", len(na))
-)";
-  const std::string cmd = "/usr/bin/python3 " + script.string() + " " + a.string() + " " +
-                          b.string() + " > " + (dir / "compare.txt").string() + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return slurp(dir / "compare.txt") + (rc == 0 ? "" : " (exit " + std::to_string(rc) + ")");
+  return cli_testing::wait_progress(c, percent, std::chrono::seconds(60));
 }
 
 class RunCli : public ::testing::Test {

@@ -10,23 +10,16 @@
 #include "core/units.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
+#include "grid_test_support.hpp"
 
 namespace vcmap::grid {
 namespace {
 
+using testing::error_of;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Study load(const std::string& text) { return load_study_yaml(text, "s.yaml"); }
-
-/// The message of the InputError thrown by loading `text`, or "" if none.
-std::string error_of(const std::string& text) {
-  try {
-    load_study_yaml(text, "bad.yaml");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(StudyConfig, LinspaceLogspaceAndListsInSi) {
   const Study s = load(R"(
