@@ -1,8 +1,10 @@
 // vcmap disks: the VCM against the discrete-disk multi-rod Cosserat model (issue 8,
-// the paper's Fig. 8) for one configuration, or for the scenarios of a file / Fig. 8.
+// the paper's Fig. 8) for one configuration, or for the scenarios of a file / Fig. 8, or
+// an assumption map over bend angle, disk count and load (--map, HDF5 output).
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -15,6 +17,8 @@
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
 #include "core/units.hpp"
+#include "outputs/disk_map.hpp"
+#include "vcmap/version.hpp"
 
 namespace vcmap::cli {
 namespace {
@@ -27,7 +31,57 @@ struct DisksFlags {
   std::string scenarios;       // YAML file
   double disk_tolerance = 0;   // 0 = library default
   std::string max_step;        // length with unit suffix; empty = default
+  std::string map;             // map YAML file
+  std::string output;          // map HDF5 output
+  int threads = 0;
+  bool force = false;
+  bool quiet = false;
 };
+
+std::string iso_now() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+/// vcmap disks --map MAP.yaml -o OUT.h5: the assumption map (outputs/disk_map.hpp).
+int run_map(const DisksFlags& f, const std::string& command_line) {
+  if (f.output.empty()) throw InputError("--map needs -o OUT.h5");
+  if (f.fig8 || !f.scenarios.empty()) throw InputError("--map excludes --fig8 and --scenarios");
+  if (std::filesystem::exists(f.output) && !f.force)
+    throw InputError("'" + f.output + "' exists; pass --force to overwrite it");
+  out::DiskMapConfig cfg = out::load_disk_map(f.map);
+  if (f.disk_tolerance > 0) cfg.disk_options.tolerance = f.disk_tolerance;
+  if (!f.max_step.empty()) {
+    cfg.disk_options.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
+    if (!(cfg.disk_options.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+  }
+  if (!f.quiet)
+    std::cerr << "map " << f.map << ": " << cfg.load.size() << " load x " << cfg.disks.size()
+              << " disks x " << cfg.theta.size() << " theta = " << cfg.points() << " points in "
+              << cfg.rows() << " rows" << (cfg.warm_start ? " (warm starts along theta)" : "") << "\n";
+  const std::size_t rows = cfg.rows();
+  const auto res = out::run_disk_map(cfg, f.threads, [&](std::size_t done) {
+    if (!f.quiet) std::cerr << "  row " << done << "/" << rows << " done\n";
+  });
+  const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
+  out::write_disk_map(cfg, res, f.output, f.force,
+                      {{"history", iso_now() + " " + command_line},
+                       {"software", version}});
+  std::size_t ok = 0;
+  double disk_time = 0;
+  for (const auto& p : res.points) {
+    ok += p.disk_status == 0 && p.vcm_status == 0;
+    disk_time += p.disk_solve_time;
+  }
+  std::cout << "wrote " << f.output << ": " << res.points.size() << " points, " << ok
+            << " converged, " << std::fixed << std::setprecision(2) << res.seconds << " s on "
+            << res.threads << " thread(s), " << disk_time / std::max<std::size_t>(1, res.points.size())
+            << " s per disk solve\n"
+            << std::defaultfloat;
+  return ok == res.points.size() ? kExitOk : kExitNotConverged;
+}
 
 struct Case {
   std::string name, description, paper;
@@ -140,9 +194,24 @@ Runner register_disks(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--max-step", flags->max_step,
                   "Largest RK4 step along a rod, e.g. 0.5mm (default length/96) [m]");
+  sub->add_option("--map", flags->map,
+                  "Assumption map: a YAML map config (e.g. configs/disks/assumption_map.yaml); "
+                  "writes HDF5 to -o")
+      ->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", flags->output, "HDF5 output of --map");
+  sub->add_option("--threads", flags->threads, "Worker threads for --map (default: all cores)")
+      ->check(CLI::Range(1, 1024));
+  sub->add_flag("--force", flags->force, "Overwrite the --map output");
+  sub->add_flag("--quiet", flags->quiet, "No progress on stderr (--map)");
   return [sub, flags]() -> int {
     if (!sub->parsed()) return -1;
     const DisksFlags& f = *flags;
+    if (!f.map.empty()) {
+      std::string cmd = "vcmap disks --map " + f.map + " -o " + f.output;
+      if (f.threads > 0) cmd += " --threads " + std::to_string(f.threads);
+      return run_map(f, cmd);
+    }
+    if (!f.output.empty()) throw InputError("-o is only used with --map");
     RobotSpec spec;
     std::vector<Case> cases;
     if (f.fig8 || !f.scenarios.empty()) {

@@ -67,3 +67,56 @@ void BM_disks_solve(benchmark::State& state) {
 BENCHMARK(BM_disks_solve)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+namespace {
+
+using namespace vcmap;
+
+// Large bend (Fig. 8 scenario (d) style): theta 90 deg, 20 mN out of plane. Cold: as
+// `vcmap disks` (VCM guess, then continuation from straight). Warm: seeded by the
+// solution at 90 - range(1) deg, as the assumption map does along its theta axis.
+// Arguments: disks, theta step of the warm start in deg (0 = cold).
+void BM_disks_large_bend(benchmark::State& state) {
+  const Robot robot(fig8_robot_spec());
+  auto cond = [](double deg) {
+    Conditions c;
+    c.actuation = Actuation::configuration({deg * std::numbers::pi / 180}, {0.0});
+    c.loads.tip_force = Eigen::Vector3d(0, 0.02, 0);
+    return c;
+  };
+  const int disks = static_cast<int>(state.range(0));
+  const double step = static_cast<double>(state.range(1));
+  const Conditions c = cond(90);
+  const FkSolution vcm = vcm_reference(robot, c);
+  DiskProblem P, P0;
+  std::string err;
+  if (!make_disk_problem(robot, c, DiskLayout{{disks}}, &P, &err) ||
+      !make_disk_problem(robot, cond(90 - step), DiskLayout{{disks}}, &P0, &err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  DiskSolution s0;
+  if (step > 0) {
+    const FkSolution vcm0 = vcm_reference(robot, cond(90 - step));
+    s0 = solve_disk_problem(P0, DiskOptions{}, &vcm0);
+    if (!s0.summary.ok()) {
+      state.SkipWithError("warm-start solution not converged");
+      return;
+    }
+  }
+  const DiskWarmStart warm{&P0, &s0};
+  DiskSolution s;
+  for (auto _ : state) {
+    s = solve_disk_problem(P, DiskOptions{}, &vcm, {}, step > 0 ? &warm : nullptr);
+    benchmark::DoNotOptimize(s.tip.p);
+    if (!s.summary.ok()) state.SkipWithError("disk model not converged");
+  }
+  state.counters["newton_iterations"] = s.summary.iterations;
+  state.counters["continuation_steps"] = s.continuation_steps;
+  state.counters["start"] = static_cast<int>(s.start);
+}
+BENCHMARK(BM_disks_large_bend)
+    ->Args({10, 0})->Args({10, 10})->Args({10, 5})->Args({4, 0})->Args({4, 10})
+    ->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace

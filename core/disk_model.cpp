@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -51,6 +52,7 @@ struct RodTrace {
   M3 R_end;
   double ell = 0;
   double max_uz = 0;
+  double max_twist = 0;        // only when recording
   bool finite = true;
   std::vector<V3> nodes;       // only when recording
   std::vector<int> span_start;   // node index of each span start (recording)
@@ -145,7 +147,7 @@ struct RodState {
 /// u = K_B^-1 R^T m. Templated so that Dual numbers give the exact derivative of RK4.
 template <class T>
 inline void rod_rhs(const DiskRod& rod, const Vec3<T>& n, const RodState<T>& y,
-                    RodState<T>* dy, double* uz) {
+                    RodState<T>* dy, double* uz, double* uz_now = nullptr) {
   const Vec3<T> nb = y.R.transpose() * n, mb = y.R.transpose() * y.m;
   const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
   const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
@@ -153,21 +155,29 @@ inline void rod_rhs(const DiskRod& rod, const Vec3<T>& n, const RodState<T>& y,
   dy->R = y.R * hat_t<T>(u);      // R' = R hat(u)
   dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = 0)
   if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
+  if (uz_now) *uz_now = value_of(u.z());
 }
 
 template <class T>
 void rk4_span(const DiskRod& rod, const Vec3<T>& n, const T& h, int steps, RodState<T>* y,
-              double* uz, std::vector<V3>* nodes) {
+              double* uz, std::vector<V3>* nodes, double* twist = nullptr,
+              double* max_twist = nullptr) {
   RodState<T> k1, k2, k3, k4, t;
   const T h2 = 0.5 * h, h6 = h / 6.0;
+  double z[4] = {0, 0, 0, 0};
+  const bool tw = twist != nullptr;
   for (int i = 0; i < steps; ++i) {
-    rod_rhs(rod, n, *y, &k1, uz);
+    rod_rhs(rod, n, *y, &k1, uz, tw ? &z[0] : nullptr);
     t.p = y->p + h2 * k1.p; t.R = y->R + h2 * k1.R; t.m = y->m + h2 * k1.m;
-    rod_rhs(rod, n, t, &k2, nullptr);
+    rod_rhs(rod, n, t, &k2, nullptr, tw ? &z[1] : nullptr);
     t.p = y->p + h2 * k2.p; t.R = y->R + h2 * k2.R; t.m = y->m + h2 * k2.m;
-    rod_rhs(rod, n, t, &k3, nullptr);
+    rod_rhs(rod, n, t, &k3, nullptr, tw ? &z[2] : nullptr);
     t.p = y->p + h * k3.p; t.R = y->R + h * k3.R; t.m = y->m + h * k3.m;
-    rod_rhs(rod, n, t, &k4, nullptr);
+    rod_rhs(rod, n, t, &k4, nullptr, tw ? &z[3] : nullptr);
+    if (tw) {  // the twist integral int u_z d sigma by the same RK4 (Simpson) weights
+      *twist += value_of(h6) * (z[0] + 2 * z[1] + 2 * z[2] + z[3]);
+      *max_twist = std::max(*max_twist, std::abs(*twist));
+    }
     y->p += h6 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p);
     y->R += h6 * (k1.R + 2.0 * k2.R + 2.0 * k3.R + k4.R);
     y->m += h6 * (k1.m + 2.0 * k2.m + 2.0 * k3.m + k4.m);
@@ -192,7 +202,9 @@ struct TraceT {
 /// rod's block of unknowns (6 + 7 end_disk values, SI). Records RK4 nodes if asked.
 template <class T>
 void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, TraceT<T>* T_,
-                 double* max_uz, std::vector<V3>* nodes, std::vector<int>* span_start) {
+                 double* max_uz, std::vector<V3>* nodes, std::vector<int>* span_start,
+                 double* max_twist = nullptr) {
+  double twist = 0;
   const DiskRod& rod = P.rods[r];
   const M3 R0 = rotz(P.base_rotation);
   RodState<T> y;
@@ -215,7 +227,8 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
     const T sig = k < rod.end_disk ? xr[6 + 7 * k] : T_->ell;
     const int steps = lay.spans[r][k];
     if (nodes) span_start->push_back(static_cast<int>(nodes->size()) - 1);
-    rk4_span<T>(rod, n, (sig - prev) / double(steps), steps, &y, max_uz, nodes);
+    rk4_span<T>(rod, n, (sig - prev) / double(steps), steps, &y, max_uz, nodes,
+                max_twist ? &twist : nullptr, max_twist);
     prev = sig;
     if (k < rod.end_disk) {
       const T* b = xr + 6 + 7 * k;
@@ -237,8 +250,10 @@ void trace_rod(const DiskProblem& P, const Layout& lay, int r, const Eigen::Vect
                bool record, RodTrace* T) {
   TraceT<double> t;
   T->max_uz = 0;
+  T->max_twist = 0;
   trace_rod_t<double>(P, lay, r, x.data() + lay.rod_off[r], &t, &T->max_uz,
-                      record ? &T->nodes : nullptr, record ? &T->span_start : nullptr);
+                      record ? &T->nodes : nullptr, record ? &T->span_start : nullptr,
+                      record ? &T->max_twist : nullptr);
   T->p = std::move(t.p);
   T->t = std::move(t.t);
   T->p_end = t.p_end;
@@ -524,12 +539,19 @@ struct Newton {
   }
 };
 
-DiskProblem scaled_problem(const DiskProblem& P, double t) {
-  DiskProblem Q = P;
-  for (auto& rod : Q.rods) rod.displacement *= t;
-  for (auto& f : Q.disk_force) f *= t;
-  for (auto& m : Q.disk_moment) m *= t;
-  Q.tip_force *= t;
+/// B with its actuation and loads interpolated from A's (t = 0) to B's (t = 1); A and B
+/// have the same structure (warm_start_compatible). A null A stands for the straight,
+/// unloaded state.
+DiskProblem blend_problem(const DiskProblem* A, const DiskProblem& B, double t) {
+  DiskProblem Q = B;
+  const double s = 1 - t;
+  for (std::size_t r = 0; r < Q.rods.size(); ++r)
+    Q.rods[r].displacement = t * B.rods[r].displacement + (A ? s * A->rods[r].displacement : 0.0);
+  for (std::size_t d = 0; d < Q.disk_force.size(); ++d)
+    Q.disk_force[d] = t * B.disk_force[d] + (A ? V3(s * A->disk_force[d]) : V3::Zero());
+  for (std::size_t d = 0; d < Q.disk_moment.size(); ++d)
+    Q.disk_moment[d] = t * B.disk_moment[d] + (A ? V3(s * A->disk_moment[d]) : V3::Zero());
+  Q.tip_force = t * B.tip_force + (A ? V3(s * A->tip_force) : V3::Zero());
   return Q;
 }
 
@@ -589,6 +611,7 @@ void fill_solution(const DiskProblem& P, const Layout& lay, const Frames& F,
   S->rod_length.resize(nr);
   S->rod_points.resize(nr);
   S->max_torsion = 0;
+  S->max_twist = 0;
   for (int r = 0; r < nr; ++r) {
     const int o = lay.rod_off[r];
     S->base_force[r] = x.segment<3>(o);
@@ -606,6 +629,7 @@ void fill_solution(const DiskProblem& P, const Layout& lay, const Frames& F,
     S->rod_length[r] = T[r].ell;
     S->rod_points[r] = T[r].nodes;
     S->max_torsion = std::max(S->max_torsion, T[r].max_uz);
+    S->max_twist = std::max(S->max_twist, T[r].max_twist);
   }
   S->link_tension.clear();
   for (int k = 0; k < lay.links; ++k) S->link_tension.push_back(x(lay.link_off + k));
@@ -711,9 +735,39 @@ bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout
   return true;
 }
 
+const char* to_string(DiskSolution::Start start) {
+  switch (start) {
+    case DiskSolution::Start::vcm: return "vcm";
+    case DiskSolution::Start::warm: return "warm";
+    case DiskSolution::Start::warm_continuation: return "warm_continuation";
+    case DiskSolution::Start::straight_continuation: return "straight_continuation";
+    case DiskSolution::Start::none: break;
+  }
+  return "none";
+}
+
+bool warm_start_compatible(const DiskProblem& P, const DiskWarmStart& w) {
+  if (!w.problem || !w.solution || !w.solution->summary.ok()) return false;
+  const DiskProblem& A = *w.problem;
+  if (A.rods.size() != P.rods.size() || A.stations != P.stations ||
+      A.base_rotation != P.base_rotation || A.end_effector_length != P.end_effector_length ||
+      A.spacer_links != P.spacer_links || A.disk_force.size() != P.disk_force.size() ||
+      A.disk_moment.size() != P.disk_moment.size() ||
+      static_cast<int>(w.solution->disks.size()) != P.num_disks())
+    return false;
+  for (std::size_t r = 0; r < P.rods.size(); ++r) {
+    const DiskRod &a = A.rods[r], &b = P.rods[r];
+    if (a.r != b.r || a.EA != b.EA || a.GA != b.GA || a.EI != b.EI || a.GJ != b.GJ ||
+        a.total_length != b.total_length || a.end_disk != b.end_disk)
+      return false;
+  }
+  return true;
+}
+
 DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& options,
                                 const FkSolution* vcm_guess,
-                                const std::vector<double>& shape_samples) {
+                                const std::vector<double>& shape_samples,
+                                const DiskWarmStart* warm) {
   DiskSolution S;
   std::string err;
   if (!options.IsValid(&err) || !validate_problem(problem, &err)) {
@@ -723,6 +777,8 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   }
   const Layout lay = make_layout(problem, options);
   S.unknowns = lay.n;
+  if (warm && warm_start_compatible(problem, *warm) && warm->solution->x.size() != lay.n)
+    warm = nullptr;  // solved with other solver options (RK4 grid does not matter, size does)
   std::vector<Pose> vdisks;
   const bool use_vcm = vcm_guess && vcm_guess->summary.ok();
   if (use_vcm) {
@@ -774,60 +830,105 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
     *iters = nw.iterations;
     return res;
   };
-  bool done = false, from_vcm = false;
-  if (use_vcm) {
+  using Start = DiskSolution::Start;
+  bool done = false;
+  Start start = Start::none;
+  // Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
+  // unloaded) to `problem` (t = 1): every step starts from the secant predictor of the last
+  // two solutions; the step halves when Newton fails and doubles after a quick
+  // convergence. Returns the t reached; xc holds the solution there.
+  auto ramp = [&](const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt,
+                  int* steps_used, int* rejected) {
+    constexpr int kStepIterations = 10;
+    Eigen::VectorXd xprev = *xc, xg;
+    double t = 0, tprev = 0;
+    for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
+      const double tn = std::min(1.0, t + dt);
+      xg = t > 0 ? Eigen::VectorXd(*xc + (*xc - xprev) * ((tn - t) / (t - tprev))) : *xc;
+      int it = 0;
+      const double res = run(blend_problem(A, problem, tn), Fc, &xg,
+                             std::min(options.max_iterations, kStepIterations), &it, options);
+      if (res <= options.tolerance) {
+        xprev.swap(*xc);
+        xc->swap(xg);
+        tprev = t;
+        t = tn;
+        ++*steps_used;
+        if (it <= 4) dt *= 2;
+        nr = res;
+      } else {
+        dt *= 0.5;
+        ++*rejected;
+        if (t == 0) nr = res;
+      }
+    }
+    return t;
+  };
+  if (warm && warm_start_compatible(problem, *warm)) {
+    // 0. Warm start: Newton from the neighbouring solution, then continuation from its
+    // problem to this one. Its disk frames become the reference frames.
+    Frames Fw;
+    Fw.Rref.resize(problem.num_disks());
+    Eigen::VectorXd xw = warm->solution->x;
+    for (int d = 0; d < problem.num_disks(); ++d) {
+      Fw.Rref[d] = warm->solution->disks[d].R;
+      xw.segment<3>(lay.disk_off + 6 * d + 3).setZero();
+    }
+    Eigen::VectorXd xv = xw;
+    int it = 0;
+    nr = run(problem, Fw, &xv, std::min(options.max_iterations, 8), &it, options);
+    if (nr <= options.tolerance) {
+      x = xv;
+      F = Fw;
+      done = true;
+      start = Start::warm;
+    } else {
+      xv = xw;
+      const double t = ramp(warm->problem, Fw, &xv, 0.5, &steps_used, &rejected);
+      if (t >= 1) {
+        x = xv;
+        F = Fw;
+        done = true;
+        start = Start::warm_continuation;
+      } else {
+        t_reached = 0;  // fall back to the cold paths below
+      }
+    }
+  }
+  if (!done && use_vcm) {
     // 1. Newton from the VCM shape: enough for small bends and loads.
     Eigen::VectorXd xv = x;
     int it = 0;
     nr = run(problem, F, &xv, std::min(options.max_iterations, 8), &it, options);
     if (nr <= options.tolerance) {
       x = xv;
-      done = from_vcm = true;
+      done = true;
+      start = Start::vcm;
       t_reached = 1;
     }
   }
   if (!done) {
     // 2. Continuation in actuation and loads together, from the straight unloaded state:
-    // t = 0 .. 1 scales every rod displacement and external load; each step starts from
-    // the secant predictor of the last two solutions; the step halves when Newton fails
-    // and doubles after a quick convergence.
-    constexpr int kStepIterations = 10;
+    // t = 0 .. 1 scales every rod displacement and external load.
     Frames Fc;
-    Eigen::VectorXd xc, xprev, xg;
+    Eigen::VectorXd xc;
     initial_guess(problem, lay, nullptr, {}, &Fc, &xc);
-    xprev = xc;
-    double t = 0, tprev = 0, dt = 0.25;
-    for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
-      const double tn = std::min(1.0, t + dt);
-      xg = t > 0 ? Eigen::VectorXd(xc + (xc - xprev) * ((tn - t) / (t - tprev))) : xc;
-      int it = 0;
-      const double res = run(scaled_problem(problem, tn), Fc, &xg,
-                             std::min(options.max_iterations, kStepIterations), &it, options);
-      if (res <= options.tolerance) {
-        xprev.swap(xc);
-        xc.swap(xg);
-        tprev = t;
-        t = tn;
-        ++steps_used;
-        if (it <= 4) dt *= 2;
-        nr = res;
-      } else {
-        dt *= 0.5;
-        ++rejected;
-        if (t == 0) nr = res;
-      }
-    }
+    const double t = ramp(nullptr, Fc, &xc, 0.25, &steps_used, &rejected);
     t_reached = t;
     if (t >= 1) {
       x = xc;
       F = Fc;
       done = true;
+      start = Start::straight_continuation;
     } else if (t > 0 || !use_vcm) {
       x = xc;  // the last converged state of the ramp, reported with its status
       F = Fc;
       nr = INFINITY;
+      start = Start::straight_continuation;
     }
   }
+  S.start = start;
+  S.continuation_steps = steps_used;
   S.summary.iterations = total_iter;
   S.summary.integrations = total_int;
   S.summary.jacobian_evaluations = total_jac;
@@ -838,10 +939,12 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
     S.summary.status = SolveStatus::converged;
     msg << "converged: |r|/scale = " << nr << " <= " << options.tolerance << " after "
         << total_iter << " Newton iterations (";
-    if (from_vcm)
+    if (start == Start::vcm)
       msg << "from the VCM shape";
+    else if (start == Start::warm)
+      msg << "from the warm start";
     else
-      msg << steps_used << " continuation step" << (steps_used > 1 ? "s" : "") << ", "
+      msg << (start == Start::warm_continuation ? "warm start, " : "") << steps_used << " continuation step" << (steps_used > 1 ? "s" : "") << ", "
           << rejected << " rejected";
     msg << ", " << lay.n << " unknowns)";
   } else if (t_reached > 0 || std::isfinite(nr)) {
@@ -873,7 +976,8 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
 
 bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        const FkOptions& fk_options, const DiskOptions& disk_options,
-                       int samples, DiskComparison* out, std::string* error) {
+                       int samples, DiskComparison* out, std::string* error,
+                       const DiskWarmStart* warm) {
   DiskProblem P;
   if (!make_disk_problem(robot, c, layout, &P, error)) return false;
   if (samples < 2) {
@@ -888,12 +992,17 @@ bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout
   // Dense VCM samples for the disk guess, then the comparison samples.
   constexpr int kGuessSamples = 401;
   for (int k = 0; k < kGuessSamples; ++k) outs.shape_samples.push_back(k / double(kGuessSamples - 1));
+  const auto t0 = std::chrono::steady_clock::now();
   C.vcm = solve_fk(robot, ws, c, nullptr, fk_options, outs);
+  const auto t1 = std::chrono::steady_clock::now();
+  C.vcm_seconds = std::chrono::duration<double>(t1 - t0).count();
   if (C.vcm.summary.status == SolveStatus::invalid_input) {
     *error = C.vcm.summary.message;
     return false;
   }
-  C.disks = solve_disk_problem(P, disk_options, &C.vcm, C.samples);
+  C.disks = solve_disk_problem(P, disk_options, &C.vcm, C.samples, warm);
+  C.disk_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  C.problem = std::move(P);
   if (C.disks.summary.status == SolveStatus::invalid_input) {
     *error = C.disks.summary.message;
     return false;

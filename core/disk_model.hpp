@@ -52,6 +52,10 @@
 // the VCM shape (when given; rod axial forces from the VCM's mu, eq. 14); if that fails, continuation in actuation and loads together
 // from the straight unloaded state, t = 0..1, with a secant predictor and an adaptive step
 // (halved when Newton fails, doubled after a quick convergence). The result is a status.
+// Warm start (DiskWarmStart, e.g. the previous point of a map): first Newton from the
+// given solution of a neighbouring problem with the same rods and disks, then
+// continuation from that problem to this one (actuation and loads interpolated), and only
+// then the VCM guess and the ramp from straight.
 #pragma once
 
 #include <Eigen/Core>
@@ -138,6 +142,12 @@ struct DiskSolution {
   std::vector<double> rod_length;          ///< material length in the segment, ell_j [m]
   std::vector<std::vector<Eigen::Vector3d>> rod_points;  ///< RK4 nodes of each rod, base to end
   double max_torsion = 0;                  ///< max over rods and nodes of |u_z| [rad/m]
+  /// Max over rods and arc length of the accumulated material twist |int_0^sigma u_z| [rad]
+  double max_twist = 0;
+  /// How the solve converged (or the last thing it tried).
+  enum class Start { none, vcm, warm, warm_continuation, straight_continuation };
+  Start start = Start::none;
+  int continuation_steps = 0;              ///< accepted continuation steps (either ramp)
   /// Centroid of the rods present at normalised arc lengths of DiskOutputs (disk-model
   /// "backbone"): s = sigma (s_last + L_ee), each rod sampled at the same fraction of its
   /// span between the two neighbouring disks.
@@ -145,17 +155,37 @@ struct DiskSolution {
   Eigen::VectorXd x, residual;             ///< unknowns (SI) and scaled residual
 };
 
+/// "vcm", "warm", "warm_continuation", "straight_continuation" or "none".
+const char* to_string(DiskSolution::Start start);
+
+/// A converged solution of a neighbouring problem (same rods, end disks, stations and
+/// base rotation; other actuation and loads), used to start a solve from.
+struct DiskWarmStart {
+  const DiskProblem* problem = nullptr;
+  const DiskSolution* solution = nullptr;
+};
+
+/// True if `warm` can seed `problem` (both set, converged, same structure).
+bool warm_start_compatible(const DiskProblem& problem, const DiskWarmStart& warm);
+
 /// Solves the disk problem; `vcm_guess` (may be null) seeds the initial guess from a
 /// converged VCM solution of the same robot, otherwise the straight configuration is used.
+/// `warm` (may be null; ignored unless warm_start_compatible) is tried first: Newton from
+/// warm->solution, then continuation from warm->problem to this one. (A secant predictor
+/// from the two previous points was tried and rejected: at 10 deg steps beyond 30 deg its
+/// residual was 10-1000 times that of the previous point itself.)
 /// Never throws on hard cases: non-convergence is a status.
 DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& options,
                                 const FkSolution* vcm_guess = nullptr,
-                                const std::vector<double>& shape_samples = {});
+                                const std::vector<double>& shape_samples = {},
+                                const DiskWarmStart* warm = nullptr);
 
 /// VCM-vs-disk-model comparison of one configuration.
 struct DiskComparison {
+  DiskProblem problem;           ///< the disk problem solved (for warm starts)
   FkSolution vcm;
   DiskSolution disks;
+  double vcm_seconds = 0, disk_seconds = 0;  ///< wall-clock solve times [s]
   double length = 0;             ///< total length used for percentages (sum L_i + L_ee) [m]
   double tip_distance = 0;       ///< |p_tip,disk - p_tip,VCM| [m]
   double tip_percent = 0;        ///< 100 tip_distance / length [%]
@@ -170,10 +200,13 @@ struct DiskComparison {
 /// Solves the VCM (fk_options) and the disk model for the same robot, conditions and
 /// layout and compares them at `samples` normalised arc lengths (>= 2 samples).
 /// Returns false and sets `error` only for invalid input; non-convergence is reported in
-/// the solutions' summaries.
+/// the solutions' summaries. `warm` (may be null): seeds the disk solve (see
+/// solve_disk_problem), e.g. {&prev.problem, &prev.disks} of the comparison of a
+/// neighbouring configuration with the same layout.
 bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        const FkOptions& fk_options, const DiskOptions& disk_options,
-                       int samples, DiskComparison* out, std::string* error);
+                       int samples, DiskComparison* out, std::string* error,
+                       const DiskWarmStart* warm = nullptr);
 
 /// The 38 mm single segment of the paper's Fig. 8: 4 rods d = 0.37 mm, E = 50 GPa,
 /// rho = 0.85 mm, L_all = 538 mm (the paper robot's 500 mm proximal length).
