@@ -4,7 +4,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
-#include <ctime>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -38,13 +37,6 @@ struct DisksFlags {
   bool quiet = false;
 };
 
-std::string iso_now() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
 /// vcmap disks --map MAP.yaml -o OUT.h5: the assumption map (outputs/disk_map.hpp).
 int run_map(const DisksFlags& f, const std::string& command_line) {
   if (f.output.empty()) throw InputError("--map needs -o OUT.h5");
@@ -67,7 +59,7 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
   });
   const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
   out::write_disk_map(cfg, res, f.output, f.force,
-                      {{"history", iso_now() + " " + command_line},
+                      {{"history", iso_time_now() + " " + command_line},
                        {"software", version}});
   std::size_t ok = 0;
   double disk_time = 0;

@@ -136,44 +136,50 @@ Mat3<T> hat_t(const Vec3<T>& w) {
   return H;
 }
 
-/// Rod state between disks; n is constant on a span (no distributed load).
+/// Rod state between disks: position, internal force and moment (world), frame.
 template <class T>
 struct RodState {
-  Vec3<T> p, m;
+  Vec3<T> p, n, m;
   Mat3<T> R;
 };
 
 /// Cosserat rod (paper eq. 1-3) with the linear law v = K_E^-1 R^T n + e3,
 /// u = K_B^-1 R^T m. Templated so that Dual numbers give the exact derivative of RK4.
 template <class T>
-inline void rod_rhs(const DiskRod& rod, const Vec3<T>& n, const RodState<T>& y,
-                    RodState<T>* dy, double* uz, double* uz_now = nullptr) {
+inline void rod_rhs(const DiskRod& rod, const RodState<T>& y, RodState<T>* dy, double* uz,
+                    double* uz_now = nullptr) {
+  const Vec3<T>& n = y.n;
   const Vec3<T> nb = y.R.transpose() * n, mb = y.R.transpose() * y.m;
   const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
   const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
   dy->p = y.R * v;                // p' = R v
   dy->R = y.R * hat_t<T>(u);      // R' = R hat(u)
-  dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = 0)
+  dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = -f: advanced by rk4_span)
   if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
   if (uz_now) *uz_now = value_of(u.z());
 }
 
 template <class T>
-void rk4_span(const DiskRod& rod, const Vec3<T>& n, const T& h, int steps, RodState<T>* y,
+void rk4_span(const DiskRod& rod, const T& h, int steps, RodState<T>* y,
               double* uz, std::vector<V3>* nodes, double* twist = nullptr,
               double* max_twist = nullptr) {
   RodState<T> k1, k2, k3, k4, t;
   const T h2 = 0.5 * h, h6 = h / 6.0;
   double z[4] = {0, 0, 0, 0};
+  const bool has_f = rod.distributed_force.squaredNorm() > 0;
+  const Vec3<T> f = rod.distributed_force.template cast<T>();
   const bool tw = twist != nullptr;
   for (int i = 0; i < steps; ++i) {
-    rod_rhs(rod, n, *y, &k1, uz, tw ? &z[0] : nullptr);
+    // n' = -f is constant: n is advanced exactly (and stays constant when f = 0).
+    rod_rhs(rod, *y, &k1, uz, tw ? &z[0] : nullptr);
     t.p = y->p + h2 * k1.p; t.R = y->R + h2 * k1.R; t.m = y->m + h2 * k1.m;
-    rod_rhs(rod, n, t, &k2, nullptr, tw ? &z[1] : nullptr);
+    t.n = has_f ? Vec3<T>(y->n - h2 * f) : y->n;
+    rod_rhs(rod, t, &k2, nullptr, tw ? &z[1] : nullptr);
     t.p = y->p + h2 * k2.p; t.R = y->R + h2 * k2.R; t.m = y->m + h2 * k2.m;
-    rod_rhs(rod, n, t, &k3, nullptr, tw ? &z[2] : nullptr);
+    rod_rhs(rod, t, &k3, nullptr, tw ? &z[2] : nullptr);
     t.p = y->p + h * k3.p; t.R = y->R + h * k3.R; t.m = y->m + h * k3.m;
-    rod_rhs(rod, n, t, &k4, nullptr, tw ? &z[3] : nullptr);
+    if (has_f) t.n = y->n - h * f;
+    rod_rhs(rod, t, &k4, nullptr, tw ? &z[3] : nullptr);
     if (tw) {  // the twist integral int u_z d sigma by the same RK4 (Simpson) weights
       *twist += value_of(h6) * (z[0] + 2 * z[1] + 2 * z[2] + z[3]);
       *max_twist = std::max(*max_twist, std::abs(*twist));
@@ -181,6 +187,7 @@ void rk4_span(const DiskRod& rod, const Vec3<T>& n, const T& h, int steps, RodSt
     y->p += h6 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p);
     y->R += h6 * (k1.R + 2.0 * k2.R + 2.0 * k3.R + k4.R);
     y->m += h6 * (k1.m + 2.0 * k2.m + 2.0 * k3.m + k4.m);
+    if (has_f) y->n -= h * f;
     if (nodes) {
       V3 pv;
       for (int a = 0; a < 3; ++a) pv(a) = value_of(y->p(a));
@@ -210,9 +217,9 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
   RodState<T> y;
   y.p = (R0 * rod.r).template cast<T>();
   y.R = R0.template cast<T>();
-  Vec3<T> n(xr[0], xr[1], xr[2]);
+  y.n = Vec3<T>(xr[0], xr[1], xr[2]);
   y.m = Vec3<T>(xr[3], xr[4], xr[5]);
-  const T eps = (R0.col(2).template cast<T>()).dot(n) / rod.EA;
+  const T eps = (R0.col(2).template cast<T>()).dot(y.n) / rod.EA;
   const double channel = rod.total_length - lay.free_len[r];
   T_->ell = rod.total_length - T(channel - rod.displacement) / (1.0 + eps);
   T_->p.resize(rod.end_disk);
@@ -227,21 +234,21 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
     const T sig = k < rod.end_disk ? xr[6 + 7 * k] : T_->ell;
     const int steps = lay.spans[r][k];
     if (nodes) span_start->push_back(static_cast<int>(nodes->size()) - 1);
-    rk4_span<T>(rod, n, (sig - prev) / double(steps), steps, &y, max_uz, nodes,
+    rk4_span<T>(rod, (sig - prev) / double(steps), steps, &y, max_uz, nodes,
                 max_twist ? &twist : nullptr, max_twist);
     prev = sig;
     if (k < rod.end_disk) {
       const T* b = xr + 6 + 7 * k;
       T_->p[k] = y.p;
       T_->t[k] = y.R.col(2);
-      n -= Vec3<T>(b[1], b[2], b[3]);   // n+ = n- - f (constraint force of the disk)
+      y.n -= Vec3<T>(b[1], b[2], b[3]); // n+ = n- - f (constraint force of the disk)
       y.m -= Vec3<T>(b[4], b[5], b[6]); // m+ = m- - l
     }
   }
   if (nodes) span_start->push_back(static_cast<int>(nodes->size()) - 1);
   T_->p_end = y.p;
   T_->R_end = y.R;
-  T_->n_end = n;
+  T_->n_end = y.n;
   T_->m_end = y.m;
 }
 
@@ -545,8 +552,11 @@ struct Newton {
 DiskProblem blend_problem(const DiskProblem* A, const DiskProblem& B, double t) {
   DiskProblem Q = B;
   const double s = 1 - t;
-  for (std::size_t r = 0; r < Q.rods.size(); ++r)
+  for (std::size_t r = 0; r < Q.rods.size(); ++r) {
     Q.rods[r].displacement = t * B.rods[r].displacement + (A ? s * A->rods[r].displacement : 0.0);
+    Q.rods[r].distributed_force =
+        t * B.rods[r].distributed_force + (A ? V3(s * A->rods[r].distributed_force) : V3::Zero());
+  }
   for (std::size_t d = 0; d < Q.disk_force.size(); ++d)
     Q.disk_force[d] = t * B.disk_force[d] + (A ? V3(s * A->disk_force[d]) : V3::Zero());
   for (std::size_t d = 0; d < Q.disk_moment.size(); ++d)
@@ -574,7 +584,8 @@ bool validate_problem(const DiskProblem& P, std::string* err) {
     else if (!(rod.total_length >= P.stations[rod.end_disk]))
       os << "disk problem: rods[" << r << "].total_length = " << rod.total_length
          << " is shorter than the arc length to its end disk";
-    else if (!rod.r.allFinite() || !std::isfinite(rod.displacement))
+    else if (!rod.r.allFinite() || !std::isfinite(rod.displacement) ||
+             !rod.distributed_force.allFinite())
       os << "disk problem: rods[" << r << "] has non-finite values";
   }
   if (os.str().empty() && !P.spacer_links) {
@@ -685,8 +696,11 @@ bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout
     os << "disk layout: " << layout.disks_per_segment.size() << " entries for " << n << " segments";
   else if (rc.feed != 0)
     os << "disk model: feed = " << rc.feed << " m; the stem is not modelled (use feed 0)";
-  else if (rc.f_e.norm() != 0 || rc.l_e.norm() != 0)
-    os << "disk model: distributed loads are not modelled";
+  else if (rc.l_e.norm() != 0)
+    os << "disk model: distributed moments are not modelled";
+  else if (rc.f_e.norm() != 0 && n > 1)
+    os << "disk model: a distributed force on the backbone is only mapped onto the rods of "
+          "single-segment robots (give each rod its DiskRod::distributed_force instead)";
   for (int i = 0; i < n && os.str().empty(); ++i)
     if (layout.disks_per_segment[i] < 1 || layout.disks_per_segment[i] > 1000)
       os << "disk layout: disks_per_segment[" << i << "] = " << layout.disks_per_segment[i]
@@ -724,6 +738,8 @@ bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout
       rod.total_length = seg.rod_total_length;
       rod.displacement = q[i](j);
       rod.end_disk = end_disk[i];
+      // The VCM's backbone load f_e [N/m] shared equally by the rods (one segment only).
+      rod.distributed_force = rc.f_e / sc.rods;
       P.rods.push_back(rod);
     }
     P.disk_force[end_disk[i]] += rc.ring_force[i];

@@ -5,7 +5,9 @@
 // Model (every choice documented here is what the code does):
 // * Every rod is its own Cosserat rod (paper eq. 1-3) with shear, extension, bending and
 //   torsion: v = K_E^-1 R^T n + e3, u = K_B^-1 R^T m, K_E = diag(GA, GA, EA),
-//   K_B = diag(EI, EI, 2GI); p' = R v, R' = R hat(u), n' = 0, m' = -p' x n between disks.
+//   K_B = diag(EI, EI, 2GI); p' = R v, R' = R hat(u), n' = -f, m' = -p' x n between disks,
+//   f a constant distributed force per unit reference length of the rod (world frame,
+//   e.g. the rod's weight rho A g; 0 by default).
 //   The rod's material frame is the segment body frame at the base (straight reference).
 // * Base: each rod leaves the base plate at p = R0 r_j with R = R0 (R0 = Rz(phi)), i.e.
 //   clamped in direction and twist, free to slide. Behind the plate it runs straight in a
@@ -29,8 +31,10 @@
 //   could slide freely along the rods. The tip disk is held by its rods only, so the
 //   segment is extensible and free to twist (assumption 1 is not applied).
 // * Loads: forces and moments on any disk (the VCM's tip load acts on the tip disk, moved
-//   from the end-effector tip as in MODEL.md 4; ring loads on the end disks). No
-//   distributed loads, no stem (feed must be 0) in this version.
+//   from the end-effector tip as in MODEL.md 4; ring loads on the end disks), and a
+//   distributed force on every rod (make_disk_problem shares the VCM's backbone load f_e
+//   equally among the rods of a single-segment robot). No distributed moments, no stem
+//   (feed must be 0) in this version.
 //
 // Formulation: shooting over every rod. Unknowns: per rod its base force and moment
 // (world, 6), and per disk it passes, the material arc length sigma at the crossing, the
@@ -75,6 +79,8 @@ struct DiskRod {
   double total_length = 0;  ///< L_all: actuator to end disk, reference length [m]
   double displacement = 0;  ///< q: pushed (> 0) or pulled (< 0) at the actuator [m]
   int end_disk = 0;         ///< index of the disk it is clamped to; passes disks 0..end-1
+  /// Distributed force per unit reference length, world frame (e.g. weight) [N/m]
+  Eigen::Vector3d distributed_force = Eigen::Vector3d::Zero();
 };
 
 /// A disk problem in SI, world frame. Build one from a robot with make_disk_problem, or
@@ -103,7 +109,8 @@ struct DiskLayout {
 
 /// Builds the disk problem of `robot` under conditions `c` (the same actuation and loads
 /// as the VCM). Returns false and sets `error` if unsupported or invalid (feed > 0,
-/// distributed loads, a layout with fewer than one disk per segment, ...).
+/// distributed moments, a distributed force on a multi-segment robot, a layout with fewer
+/// than one disk per segment, ...).
 bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        DiskProblem* out, std::string* error);
 

@@ -85,7 +85,7 @@ DiskMapConfig parse_disk_map(const std::string& text, const std::string& source_
   const YamlNode root = doc.root();
   if (root.is_null()) root.fail("the map config is empty: expected a map with key 'axes'");
   root.expect_map();
-  root.check_keys({"title", "robot", "delta", "tip_force", "tip_moment", "samples",
+  root.check_keys({"title", "robot", "delta", "tip_force", "tip_moment", "distributed_force", "samples",
                    "warm_start", "solver", "axes"});
   DiskMapConfig c;
   c.source = source_name;
@@ -116,6 +116,11 @@ DiskMapConfig parse_disk_map(const std::string& text, const std::string& source_
   if (const auto d = root.find("delta")) c.delta = per_segment(*d, Dimension::angle, n);
   if (const auto f = root.find("tip_force")) c.tip_force = vec3(*f, Dimension::force);
   if (const auto m = root.find("tip_moment")) c.tip_moment = vec3(*m, Dimension::moment);
+  if (const auto f = root.find("distributed_force")) {
+    c.distributed_force = vec3(*f, Dimension::force_per_length);
+    if (n > 1 && c.distributed_force.norm() > 0)
+      f->fail("the disk model takes a backbone distributed force only on single-segment robots");
+  }
   c.samples = root.integer_or("samples", 41, 2, 10000);
   c.warm_start = root.boolean_or("warm_start", true);
   c.fk_options.steps_per_region = 200;  // reference accuracy, as vcmap disks
@@ -186,6 +191,7 @@ Conditions disk_map_conditions(const DiskMapConfig& c, std::size_t il, std::size
   cond.actuation = Actuation::configuration(std::vector<double>(n, c.theta[it]), c.delta);
   cond.loads.tip_force = c.tip_force + c.load[il] * c.load_direction;
   cond.loads.tip_moment = c.tip_moment;
+  cond.loads.distributed_force = c.distributed_force;
   return cond;
 }
 
@@ -390,6 +396,8 @@ void write_disk_map(const DiskMapConfig& c, const DiskMapResult& r, const std::s
     h5::write_attribute(W.file, "delta", c.delta, w);
     h5::write_attribute(W.file, "fixed_tip_force", std::vector<double>{c.tip_force.x(), c.tip_force.y(), c.tip_force.z()}, w);
     h5::write_attribute(W.file, "tip_moment", std::vector<double>{c.tip_moment.x(), c.tip_moment.y(), c.tip_moment.z()}, w);
+    h5::write_attribute(W.file, "distributed_force",
+                        std::vector<double>{c.distributed_force.x(), c.distributed_force.y(), c.distributed_force.z()}, w);
     h5::write_attribute(W.file, "load_direction",
                         std::vector<double>{c.load_direction.x(), c.load_direction.y(), c.load_direction.z()}, w);
     h5::write_attribute(W.file, "length", robot.flexible_length() + robot.end_effector_length(), w);

@@ -35,6 +35,8 @@ struct DiskMapConfig {
   std::vector<double> delta;   ///< per segment [rad]
   Eigen::Vector3d tip_force = Eigen::Vector3d::Zero();   ///< fixed part [N]
   Eigen::Vector3d tip_moment = Eigen::Vector3d::Zero();  ///< fixed [N m]
+  /// Fixed backbone load f_e [N/m] (shared by the rods; single-segment robots only)
+  Eigen::Vector3d distributed_force = Eigen::Vector3d::Zero();
   std::vector<double> theta;   ///< axis: bend angle of every segment [rad]
   std::vector<int> disks;      ///< axis: disks per segment (every segment the same)
   std::vector<double> load;    ///< axis: tip-force magnitude along load_direction [N]

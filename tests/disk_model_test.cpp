@@ -251,3 +251,99 @@ TEST(DiskModel, InvalidInputIsAStatus) {
 
 }  // namespace
 }  // namespace vcmap
+
+namespace vcmap {
+namespace {
+
+// Distributed force on a rod (e.g. its weight): a single clamped rod under a small uniform
+// load q is the Timoshenko cantilever, deflection q L^4 / (8 EI) + q L^2 / (2 GA), and
+// the base carries the whole load q L.
+TEST(DiskModelDistributed, SingleRodUniformLoadCantilever) {
+  DiskProblem P = single_rod(40e-3, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  const DiskRod& rod = P.rods[0];
+  const double L = 40e-3;
+  const double q = 1e-4 * rod.EI / (L * L * L);  // small: linear theory holds to 1e-5
+  P.rods[0].distributed_force = Eigen::Vector3d(q, 0, 0);
+  DiskOptions opt;
+  opt.tolerance = 1e-12;
+  const DiskSolution s = solve_disk_problem(P, opt);
+  ASSERT_TRUE(s.summary.ok()) << s.summary.message;
+  const double delta = q * std::pow(L, 4) / (8 * rod.EI) + q * L * L / (2 * rod.GA);
+  EXPECT_NEAR(s.tip.p.x() / delta, 1.0, 1e-4);
+  EXPECT_NEAR((s.base_force[0] - Eigen::Vector3d(q * s.rod_length[0], 0, 0)).norm(), 0, 1e-14);
+  // Base moment: the load's moment about the base, int sigma e3 x q e1 = q L^2 / 2 e2.
+  EXPECT_NEAR(s.base_moment[0].y(), q * L * L / 2, 1e-4 * q * L * L);
+  EXPECT_NEAR(s.end_force[0].norm(), 0, 1e-14);  // free end
+}
+
+/// Integral of the rod's points over its material arc length (trapezoid within each span
+/// between disks, where the RK4 nodes are uniform in sigma).
+Eigen::Vector3d integral_of_points(const DiskSolution& s, int r) {
+  const auto& pts = s.rod_points[r];
+  std::vector<double> sig = s.crossing_sigma[r];
+  sig.push_back(s.rod_length[r]);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t i0 = 0;
+  double a = 0;
+  for (std::size_t k = 0; k < sig.size(); ++k) {
+    std::size_t i1 = pts.size() - 1;
+    if (k + 1 < sig.size()) {  // the span ends at the node that is the crossing point
+      i1 = i0 + 1;
+      while (i1 < pts.size() && (pts[i1] - s.crossing_point[r][k]).norm() > 0) ++i1;
+    }
+    const double h = (sig[k] - a) / static_cast<double>(i1 - i0);
+    for (std::size_t i = i0; i < i1; ++i) sum += 0.5 * h * (pts[i] + pts[i + 1]);
+    i0 = i1;
+    a = sig[k];
+  }
+  return sum;
+}
+
+// Whole-robot equilibrium including the distributed load: the VCM's backbone load f_e
+// is shared by the rods; base forces (plus the spacer link at the base) balance the tip
+// load and the total distributed load, moments likewise; denser disks approach the VCM.
+TEST(DiskModelDistributed, GlobalEquilibriumAndVcmLimit) {
+  RobotSpec spec = fig8_robot_spec();
+  Conditions c = bend(45, 30);
+  c.loads.tip_force = Eigen::Vector3d(0.01, 0, 0);
+  c.loads.distributed_force = Eigen::Vector3d(0.3, 0.5, -0.4);  // [N/m], about 25 x rod weight
+  const DiskComparison cmp = compare(spec, c, 4);
+  const DiskSolution& s = cmp.disks;
+  const Robot robot(spec);
+  const int nr = static_cast<int>(s.base_force.size());
+  Eigen::Vector3d Fb = s.link_tension[0] * s.disks[0].p.normalized(), Mb = Eigen::Vector3d::Zero();
+  Eigen::Vector3d Fd = Eigen::Vector3d::Zero(), Md = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d f = c.loads.distributed_force / nr;
+  for (int r = 0; r < nr; ++r) {
+    Fb += s.base_force[r];
+    Mb += s.base_moment[r] + robot.rod_position(0, r).cross(s.base_force[r]);
+    Fd += f * s.rod_length[r];
+    Md += integral_of_points(s, r).cross(f);
+  }
+  EXPECT_GT(Fd.norm(), 0.5 * c.loads.distributed_force.norm() * 38e-3);
+  EXPECT_NEAR((Fb - c.loads.tip_force - Fd).norm(), 0, 5e-8);
+  EXPECT_NEAR((Mb - s.tip.p.cross(c.loads.tip_force) - Md).norm(), 0, 2e-8);
+  const DiskComparison sparse = compare(spec, c, 2);
+  EXPECT_LT(cmp.tip_percent, 0.25 * sparse.tip_percent);
+  EXPECT_LT(cmp.tip_percent, 0.5);
+  // The load moves the tip several times more than the two models differ.
+  Conditions c0 = c;
+  c0.loads.distributed_force.setZero();
+  const DiskComparison unloaded = compare(spec, c0, 4);
+  EXPECT_GT((unloaded.disks.tip.p - s.tip.p).norm(), 5 * cmp.tip_distance);
+  std::printf("  f_e %.2f N/m: tip moves %.3f mm; disk vs VCM %.4f %% (4 disks), %.4f %% (2 disks)\n",
+              c.loads.distributed_force.norm(), (unloaded.disks.tip.p - s.tip.p).norm() * 1e3,
+              cmp.tip_percent, sparse.tip_percent);
+}
+
+TEST(DiskModelDistributed, UnsupportedDistributedLoadsAreRejected) {
+  Conditions c = bend(30, 0);
+  c.loads.distributed_moment = Eigen::Vector3d(0, 0, 1e-3);
+  DiskProblem P;
+  std::string err;
+  EXPECT_FALSE(make_disk_problem(Robot(fig8_robot_spec()), c, DiskLayout{{2}}, &P, &err));
+  EXPECT_NE(err.find("distributed moments"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace vcmap

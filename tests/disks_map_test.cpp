@@ -261,12 +261,35 @@ TEST(DiskMap, ConfigErrorsNameLineKeyAndValue) {
   EXPECT_NE(e.find("bad_map.yaml:5"), std::string::npos) << e;
   EXPECT_NE(e.find("non-zero"), std::string::npos) << e;
 
+  e = error_of("distributed_force: [0, 0, -2 apples]\naxes:\n  theta: {values: [10deg]}\n");
+  EXPECT_NE(e.find("bad_map.yaml:1"), std::string::npos) << e;
+  EXPECT_NE(e.find("distributed_force"), std::string::npos) << e;
+
   e = error_of("robot: fig8\n");
   EXPECT_NE(e.find("axes"), std::string::npos) << e;
 
   e = error_of("robot: nothere.yaml\naxes:\n  theta: {values: [10deg]}\n");
   EXPECT_NE(e.find("bad_map.yaml:1"), std::string::npos) << e;
   EXPECT_NE(e.find("nothere.yaml"), std::string::npos) << e;
+}
+
+TEST(DiskMap, FixedLoadsReachBothModels) {
+  const DiskMapConfig c = parse_disk_map(
+      "delta: 30deg\ntip_force: [1mN, 0, 0]\ndistributed_force: [0, 0, -0.4 N/m]\n"
+      "axes:\n  theta: {linspace: [0deg, 20deg, 3]}\n"
+      "  load: {linspace: {start: 0, stop: 2g, count: 2}, direction: [0, 2, 0]}\n",
+      "inline.yaml");
+  ASSERT_EQ(c.theta.size(), 3u);
+  EXPECT_DOUBLE_EQ(c.theta[1], 10 * kDeg);
+  EXPECT_NEAR(c.load[1], 2e-3 * 9.80665, 1e-12);
+  EXPECT_EQ(c.disks, std::vector<int>{10});
+  const Conditions cond = disk_map_conditions(c, 1, 2);
+  EXPECT_NEAR((cond.loads.tip_force - Eigen::Vector3d(1e-3, c.load[1], 0)).norm(), 0, 1e-15);
+  EXPECT_NEAR(cond.loads.distributed_force.z(), -0.4, 1e-15);
+  DiskProblem P;
+  std::string err;
+  ASSERT_TRUE(make_disk_problem(Robot(c.robot), cond, DiskLayout{{2}}, &P, &err)) << err;
+  EXPECT_NEAR(P.rods[0].distributed_force.z(), -0.1, 1e-15);  // shared by 4 rods
 }
 
 TEST(DiskMap, FileHasDimensionScalesAndNoPartial) {

@@ -14,6 +14,9 @@
 #   delta:      bending-plane angle, one value or one per segment (default 0)
 #   tip_force:  fixed tip force [x, y, z] added to the load axis (default 0)
 #   tip_moment: fixed tip moment [x, y, z] (default 0)
+#   distributed_force: fixed backbone load f_e [x, y, z] per unit length, e.g. weight
+#               [0, 0, -0.4 N/m] (VCM: on the backbone; disk model: shared equally by the
+#               rods; single-segment robots only; default 0)
 #   samples:    shape samples along the arc length for the shape discrepancy (default 41)
 #   warm_start: true (default): each disk solve starts from the previous converged point
 #               of its row (Newton, then continuation from that point); false: every point
