@@ -409,7 +409,7 @@ void write_disk_map(const DiskMapConfig& c, const DiskMapResult& r, const std::s
     for (const auto& [k, v] : extra) h5::write_attribute(W.file, k, v, w);
 
     std::vector<double> disks_d(c.disks.begin(), c.disks.end());
-    W.scales.push_back(W.axis("load", c.load, "N", "tip-load magnitude along load_direction"));
+    W.scales.push_back(W.axis("tip_load", c.load, "N", "tip-load magnitude along load_direction"));
     W.scales.push_back(W.axis("disks", disks_d, "1", "disks per segment incl. its end disk"));
     W.scales.push_back(W.axis("theta", c.theta, "rad", "bend angle of every segment"));
     {

@@ -5,7 +5,7 @@
 // The map config (YAML) is documented in configs/disks/assumption_map.yaml; errors name
 // FILE:LINE, the key, the value and what was expected (core/config.hpp reader).
 //
-// Grid: dimensions (load, disks, theta), theta fastest. A row is one (load, disks)
+// Grid: dimensions (tip_load, disks, theta), theta fastest. A row is one (load, disks)
 // combination; rows run in parallel (oneTBB), the points of a row in theta order, each
 // disk solve warm-started from the previous converged point of its row. The result
 // depends only on the config, never on the thread count or scheduling (only the wall

@@ -303,7 +303,7 @@ TEST(DiskMap, FileHasDimensionScalesAndNoPartial) {
   write_disk_map(c, r, f, true);
   hid_t h = H5Fopen(f.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(h, 0);
-  const char* axes[] = {"load", "disks", "theta"};
+  const char* axes[] = {"tip_load", "disks", "theta"};
   std::vector<hid_t> sc;
   for (const char* a : axes) {
     hid_t d = H5Dopen2(h, a, H5P_DEFAULT);

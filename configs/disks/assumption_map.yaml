@@ -31,7 +31,8 @@
 #     load:  {values: [...] or linspace: [...], direction: [x, y, z]}   tip-force
 #            magnitude along a fixed direction (world frame, normalised; default [0])
 #
-# Output dimensions (load, disks, theta[, xyz]), coordinates load [N], disks, theta [rad],
+# Output dimensions (tip_load, disks, theta[, xyz]), coordinates tip_load [N] (the
+# axis `load`; not named `load`, which is a method of xarray datasets), disks, theta [rad],
 # plus disk_spacing(disks) [m]. Variables: vcm_status, disk_status (0 converged,
 # 1 max_iterations, 2 diverged, 3 invalid_input), disk_start (how the disk solve
 # converged), tip_discrepancy [m], tip_discrepancy_percent [%], shape_discrepancy_max /
