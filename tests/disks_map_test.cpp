@@ -292,6 +292,28 @@ TEST(DiskMap, FixedLoadsReachBothModels) {
   EXPECT_NEAR(P.rods[0].distributed_force.z(), -0.1, 1e-15);  // shared by 4 rods
 }
 
+// A point that does not converge is a status with NaN outputs, and the file is written.
+TEST(DiskMap, NonConvergedPointIsStatusWithNanOutputs) {
+  const DiskMapConfig c = parse_disk_map(
+      "solver: {max_continuation_steps: 1}\naxes:\n  theta: {values: [5deg, 85deg]}\n"
+      "  disks: {values: [2]}\n",
+      "hard.yaml");
+  const DiskMapResult r = run_disk_map(c, 2);
+  ASSERT_EQ(r.points.size(), 2u);
+  const DiskMapPoint& bad = r.points[1];
+  EXPECT_EQ(bad.vcm_status, 0);
+  EXPECT_NE(bad.disk_status, 0);
+  EXPECT_TRUE(std::isnan(bad.tip_discrepancy));
+  EXPECT_TRUE(std::isnan(bad.shape_discrepancy_max));
+  EXPECT_TRUE(std::isnan(bad.disk_max_twist));
+  EXPECT_TRUE(std::isnan(bad.disk_tip.x()));
+  EXPECT_FALSE(std::isnan(bad.vcm_tip.x()));
+  testing::TempDir dir;
+  const std::string f = (dir.path() / "hard.h5").string();
+  write_disk_map(c, r, f, false);
+  EXPECT_TRUE(std::filesystem::exists(f));
+}
+
 TEST(DiskMap, FileHasDimensionScalesAndNoPartial) {
   const DiskMapConfig& c = small_config();
   const DiskMapResult& r = small_result(1);
