@@ -178,9 +178,10 @@ bool warm_start_compatible(const DiskProblem& problem, const DiskWarmStart& warm
 /// Solves the disk problem; `vcm_guess` (may be null) seeds the initial guess from a
 /// converged VCM solution of the same robot, otherwise the straight configuration is used.
 /// `warm` (may be null; ignored unless warm_start_compatible) is tried first: Newton from
-/// warm->solution, then continuation from warm->problem to this one. (A secant predictor
-/// from the two previous points was tried and rejected: at 10 deg steps beyond 30 deg its
-/// residual was 10-1000 times that of the previous point itself.)
+/// warm->solution, then continuation from warm->problem to this one. (Tried and rejected
+/// as first guesses: a secant predictor from the two previous points, whose residual at
+/// 10 deg steps beyond 30 deg was 10-1000 times that of the previous point itself, and the
+/// previous point corrected by the VCM's change, from which Newton failed from 20 deg on.)
 /// Never throws on hard cases: non-convergence is a status.
 DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& options,
                                 const FkSolution* vcm_guess = nullptr,
