@@ -5,7 +5,9 @@
 // Model (every choice documented here is what the code does):
 // * Every rod is its own Cosserat rod (paper eq. 1-3) with shear, extension, bending and
 //   torsion: v = K_E^-1 R^T n + e3, u = K_B^-1 R^T m, K_E = diag(GA, GA, EA),
-//   K_B = diag(EI, EI, 2GI); p' = R v, R' = R hat(u), n' = 0, m' = -p' x n between disks.
+//   K_B = diag(EI, EI, 2GI); p' = R v, R' = R hat(u), n' = -f, m' = -p' x n between disks,
+//   f a constant distributed force per unit reference length of the rod (world frame,
+//   e.g. the rod's weight rho A g; 0 by default).
 //   The rod's material frame is the segment body frame at the base (straight reference).
 // * Base: each rod leaves the base plate at p = R0 r_j with R = R0 (R0 = Rz(phi)), i.e.
 //   clamped in direction and twist, free to slide. Behind the plate it runs straight in a
@@ -29,8 +31,10 @@
 //   could slide freely along the rods. The tip disk is held by its rods only, so the
 //   segment is extensible and free to twist (assumption 1 is not applied).
 // * Loads: forces and moments on any disk (the VCM's tip load acts on the tip disk, moved
-//   from the end-effector tip as in MODEL.md 4; ring loads on the end disks). No
-//   distributed loads, no stem (feed must be 0) in this version.
+//   from the end-effector tip as in MODEL.md 4; ring loads on the end disks), and a
+//   distributed force on every rod (make_disk_problem shares the VCM's backbone load f_e
+//   equally among the rods of a single-segment robot). No distributed moments, no stem
+//   (feed must be 0) in this version.
 //
 // Formulation: shooting over every rod. Unknowns: per rod its base force and moment
 // (world, 6), and per disk it passes, the material arc length sigma at the crossing, the
@@ -52,6 +56,10 @@
 // the VCM shape (when given; rod axial forces from the VCM's mu, eq. 14); if that fails, continuation in actuation and loads together
 // from the straight unloaded state, t = 0..1, with a secant predictor and an adaptive step
 // (halved when Newton fails, doubled after a quick convergence). The result is a status.
+// Warm start (DiskWarmStart, e.g. the previous point of a map): first Newton from the
+// given solution of a neighbouring problem with the same rods and disks, then
+// continuation from that problem to this one (actuation and loads interpolated), and only
+// then the VCM guess and the ramp from straight.
 #pragma once
 
 #include <Eigen/Core>
@@ -71,6 +79,8 @@ struct DiskRod {
   double total_length = 0;  ///< L_all: actuator to end disk, reference length [m]
   double displacement = 0;  ///< q: pushed (> 0) or pulled (< 0) at the actuator [m]
   int end_disk = 0;         ///< index of the disk it is clamped to; passes disks 0..end-1
+  /// Distributed force per unit reference length, world frame (e.g. weight) [N/m]
+  Eigen::Vector3d distributed_force = Eigen::Vector3d::Zero();
 };
 
 /// A disk problem in SI, world frame. Build one from a robot with make_disk_problem, or
@@ -99,7 +109,8 @@ struct DiskLayout {
 
 /// Builds the disk problem of `robot` under conditions `c` (the same actuation and loads
 /// as the VCM). Returns false and sets `error` if unsupported or invalid (feed > 0,
-/// distributed loads, a layout with fewer than one disk per segment, ...).
+/// distributed moments, a distributed force on a multi-segment robot, a layout with fewer
+/// than one disk per segment, ...).
 bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        DiskProblem* out, std::string* error);
 
@@ -138,6 +149,12 @@ struct DiskSolution {
   std::vector<double> rod_length;          ///< material length in the segment, ell_j [m]
   std::vector<std::vector<Eigen::Vector3d>> rod_points;  ///< RK4 nodes of each rod, base to end
   double max_torsion = 0;                  ///< max over rods and nodes of |u_z| [rad/m]
+  /// Max over rods and arc length of the accumulated material twist |int_0^sigma u_z| [rad]
+  double max_twist = 0;
+  /// How the solve converged (or the last thing it tried).
+  enum class Start { none, vcm, warm, warm_continuation, straight_continuation };
+  Start start = Start::none;
+  int continuation_steps = 0;              ///< accepted continuation steps (either ramp)
   /// Centroid of the rods present at normalised arc lengths of DiskOutputs (disk-model
   /// "backbone"): s = sigma (s_last + L_ee), each rod sampled at the same fraction of its
   /// span between the two neighbouring disks.
@@ -145,17 +162,38 @@ struct DiskSolution {
   Eigen::VectorXd x, residual;             ///< unknowns (SI) and scaled residual
 };
 
+/// "vcm", "warm", "warm_continuation", "straight_continuation" or "none".
+const char* to_string(DiskSolution::Start start);
+
+/// A converged solution of a neighbouring problem (same rods, end disks, stations and
+/// base rotation; other actuation and loads), used to start a solve from.
+struct DiskWarmStart {
+  const DiskProblem* problem = nullptr;
+  const DiskSolution* solution = nullptr;
+};
+
+/// True if `warm` can seed `problem` (both set, converged, same structure).
+bool warm_start_compatible(const DiskProblem& problem, const DiskWarmStart& warm);
+
 /// Solves the disk problem; `vcm_guess` (may be null) seeds the initial guess from a
 /// converged VCM solution of the same robot, otherwise the straight configuration is used.
+/// `warm` (may be null; ignored unless warm_start_compatible) is tried first: Newton from
+/// warm->solution, then continuation from warm->problem to this one. (Tried and rejected
+/// as first guesses: a secant predictor from the two previous points, whose residual at
+/// 10 deg steps beyond 30 deg was 10-1000 times that of the previous point itself, and the
+/// previous point corrected by the VCM's change, from which Newton failed from 20 deg on.)
 /// Never throws on hard cases: non-convergence is a status.
 DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& options,
                                 const FkSolution* vcm_guess = nullptr,
-                                const std::vector<double>& shape_samples = {});
+                                const std::vector<double>& shape_samples = {},
+                                const DiskWarmStart* warm = nullptr);
 
 /// VCM-vs-disk-model comparison of one configuration.
 struct DiskComparison {
+  DiskProblem problem;           ///< the disk problem solved (for warm starts)
   FkSolution vcm;
   DiskSolution disks;
+  double vcm_seconds = 0, disk_seconds = 0;  ///< wall-clock solve times [s]
   double length = 0;             ///< total length used for percentages (sum L_i + L_ee) [m]
   double tip_distance = 0;       ///< |p_tip,disk - p_tip,VCM| [m]
   double tip_percent = 0;        ///< 100 tip_distance / length [%]
@@ -170,10 +208,13 @@ struct DiskComparison {
 /// Solves the VCM (fk_options) and the disk model for the same robot, conditions and
 /// layout and compares them at `samples` normalised arc lengths (>= 2 samples).
 /// Returns false and sets `error` only for invalid input; non-convergence is reported in
-/// the solutions' summaries.
+/// the solutions' summaries. `warm` (may be null): seeds the disk solve (see
+/// solve_disk_problem), e.g. {&prev.problem, &prev.disks} of the comparison of a
+/// neighbouring configuration with the same layout.
 bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        const FkOptions& fk_options, const DiskOptions& disk_options,
-                       int samples, DiskComparison* out, std::string* error);
+                       int samples, DiskComparison* out, std::string* error,
+                       const DiskWarmStart* warm = nullptr);
 
 /// The 38 mm single segment of the paper's Fig. 8: 4 rods d = 0.37 mm, E = 50 GPa,
 /// rho = 0.85 mm, L_all = 538 mm (the paper robot's 500 mm proximal length).
