@@ -11,18 +11,13 @@
 
 #include "core/cc.hpp"
 #include "core/dual.hpp"
+#include "core/so3.hpp"
 
 namespace vcmap {
 namespace {
 
 using V3 = Eigen::Vector3d;
 using M3 = Eigen::Matrix3d;
-
-M3 hat(const V3& w) {
-  M3 H;
-  H << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  return H;
-}
 
 M3 expso3(const V3& w) {
   const double th = w.norm();
@@ -686,6 +681,15 @@ bool DiskOptions::IsValid(std::string* error) const {
   return os.str().empty();
 }
 
+DiskRod DiskRod::of_material(const RodMaterial& material) {
+  DiskRod rod;
+  rod.EA = material.E * material.area();
+  rod.GA = material.G() * material.area();
+  rod.EI = material.E * material.inertia();
+  rod.GJ = material.G() * 2 * material.inertia();
+  return rod;
+}
+
 bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        DiskProblem* out, std::string* error) {
   ResolvedConditions rc;
@@ -729,12 +733,11 @@ bool make_disk_problem(const Robot& robot, const Conditions& c, const DiskLayout
     const SegmentSpec& seg = robot.spec().segments[i];
     const SegmentConstants& sc = robot.segment(i);
     for (int j = 0; j < sc.rods; ++j) {
-      DiskRod rod;
+      DiskRod rod = DiskRod::of_material(seg.material);
       rod.r = robot.rod_position(i, j);
-      rod.EA = sc.EA;
+      rod.EA = sc.EA;  // the robot's own constants (identical for a plain rod)
       rod.GA = sc.GA;
       rod.EI = sc.EI;
-      rod.GJ = seg.material.G() * 2 * seg.material.inertia();
       rod.total_length = seg.rod_total_length;
       rod.displacement = q[i](j);
       rod.end_disk = end_disk[i];

@@ -81,6 +81,10 @@ struct DiskRod {
   int end_disk = 0;         ///< index of the disk it is clamped to; passes disks 0..end-1
   /// Distributed force per unit reference length, world frame (e.g. weight) [N/m]
   Eigen::Vector3d distributed_force = Eigen::Vector3d::Zero();
+
+  /// A rod of solid circular section of `material` (EA, GA, EI and GJ = 2 G I; the
+  /// geometry and actuation fields keep their defaults).
+  static DiskRod of_material(const RodMaterial& material);
 };
 
 /// A disk problem in SI, world frame. Build one from a robot with make_disk_problem, or

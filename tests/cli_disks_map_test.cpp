@@ -11,27 +11,15 @@
 #include <fstream>
 #include <string>
 
+#include "cli_test_support.hpp"
 #include "h5_test_support.hpp"
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;  ///< stdout and stderr together
-};
+using vcmap::cli_testing::Result;
 
-Result run(const std::string& args) {
-  Result r;
-  const std::string cmd = std::string(VCMAP_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+/// vcmap with `args`; Result::out holds stdout and stderr together.
+Result run(const std::string& args) { return vcmap::cli_testing::run_combined(VCMAP_EXE, args); }
 
 const std::string kSmall = std::string(VCMAP_SOURCE_DIR) + "/configs/disks/small_map.yaml";
 

@@ -8,25 +8,14 @@
 #include <string>
 #include <sys/wait.h>
 
+#include "cli_test_support.hpp"
+
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;  ///< stdout and stderr together
-};
+using vcmap::cli_testing::Result;
 
-Result run(const std::string& args) {
-  Result r;
-  const std::string cmd = std::string(VCMAP_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+/// vcmap with `args`; Result::out holds stdout and stderr together.
+Result run(const std::string& args) { return vcmap::cli_testing::run_combined(VCMAP_EXE, args); }
 
 TEST(CliFk, JsonHasDocumentedKeysAndStraightTip) {
   const Result r = run("fk --theta 0,0 --delta 0,0 --feed 40mm --json");

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -83,6 +84,20 @@ inline Result finish(const Child& c) {
   r.code = wait_for(c);
   r.out = slurp(c.out);
   r.err = slurp(c.err);
+  return r;
+}
+
+/// Runs `exe args` through the shell and waits; `out` holds stdout and stderr together.
+inline Result run_combined(const std::string& exe, const std::string& args) {
+  Result r;
+  const std::string cmd = exe + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
 

@@ -19,11 +19,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 DiskProblem single_rod(double L, const Eigen::Vector3d& F, const Eigen::Vector3d& M) {
   RodMaterial mat;
   DiskProblem P;
-  DiskRod rod;
-  rod.EA = mat.E * mat.area();
-  rod.GA = mat.G() * mat.area();
-  rod.EI = mat.E * mat.inertia();
-  rod.GJ = mat.G() * 2 * mat.inertia();
+  DiskRod rod = DiskRod::of_material(mat);
   rod.total_length = L;
   rod.end_disk = 0;
   P.rods.push_back(rod);

@@ -206,11 +206,7 @@ TEST(DiskWarmStart, LargeBendFromNeighbourMatchesColdSolve) {
 TEST(DiskWarmStart, MaxTwistOfPureTorsion) {
   RodMaterial mat;
   DiskProblem P;
-  DiskRod rod;
-  rod.EA = mat.E * mat.area();
-  rod.GA = mat.G() * mat.area();
-  rod.EI = mat.E * mat.inertia();
-  rod.GJ = mat.G() * 2 * mat.inertia();
+  DiskRod rod = DiskRod::of_material(mat);
   const double L = 40e-3;
   rod.total_length = L;
   P.rods.push_back(rod);
