@@ -263,6 +263,17 @@ OutputLayout output_layout(const Study& s) {
         var("cc_rod_displacement", ValueType::f64, {"rod"}, "m", "CC IK: rod displacement q = Q alpha");
       }
     }
+    if (o.stiffness) {
+      var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
+          "VC tip compliance at the IK actuation, world frame (blocks in m/N, m/(N m), rad/N, rad/(N m))");
+      var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
+          "VC directional stiffness k_a = 1/C_aa at the IK actuation");
+      OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict at the IK actuation");
+      sv->flag_values = {0, 1};
+      sv->flag_meanings = "unstable stable";
+      var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
+          "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
+    }
     if (o.cc_command) {
       var("cc_command_position_error", ValueType::f64, {}, "m",
           "VC robot commanded with the CC IK actuation: distance of its " + frame + " from the target");
@@ -742,6 +753,26 @@ bool Engine::point_ik_conditions(std::size_t flat, RobotSpec* robot, IkCondition
   return true;
 }
 
+void Engine::store_compliance(Worker& w, const Robot& robot, std::size_t design, const FkSolution& sol,
+                              RowResult* out, std::size_t j) const {
+  const Columns& C = *cols_;
+  if (C.compliance < 0) return;
+  if (w.sws_design != design || !w.sws) {
+    w.sws.emplace(robot);
+    w.sws_design = design;
+  }
+  // NaN outputs when the compliance cannot be evaluated (non-finite derivatives).
+  if (!vcm_compliance(robot, *w.sws, sol, study_.solver, StiffnessOptions{}, &w.compliance)) return;
+  const Compliance& cm = w.compliance;
+  double* d = out->columns[C.compliance].f64.data() + j * C.vpp[C.compliance];
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) d[6 * r + c] = cm.C(r, c);  // [twist, wrench]
+  double* k = out->columns[C.k_dir].f64.data() + 3 * j;
+  k[0] = cm.directional.x(), k[1] = cm.directional.y(), k[2] = cm.directional.z();
+  out->columns[C.stable].u8[j] = cm.stability.stable ? 1 : 0;
+  out->columns[C.min_eig].f64[j] = cm.stability.min_stiffness_eigenvalue;
+}
+
 void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   const std::vector<GridAxis>& axes = study_.axes;
   const std::size_t A = axes.size();
@@ -774,8 +805,39 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
 
   IkGuess guess;
   bool have_guess = false;
-  FkGuess cmd_guess;  // chain of the VC solves at the CC actuation
-  bool have_cmd_guess = false;
+  // Chains of the VC FK solves at the CC actuation (cc_command) and at the IK actuation
+  // (stiffness).
+  FkGuess cmd_guess, stiff_guess;
+  bool have_cmd_guess = false, have_stiff_guess = false;
+  // FK of `c` on the point's robot: warm from *g when *have, else cold, then continuation;
+  // updates the chain.
+  auto fk_at = [&](const Robot& robot, const Conditions& c, FkGuess* g, bool* have) {
+    FkSolution f;
+    ResolvedConditions rc;
+    std::string err;
+    if (!resolve_conditions(robot, c, &rc, &err)) {
+      *have = false;
+      return f;
+    }
+    Workspace& ws = w.iws->fk;
+    if (*have) f = solve_fk_resolved(robot, ws, rc, g, study_.solver, FkOutputs{});
+    if (!f.summary.ok()) f = solve_fk_resolved(robot, ws, rc, nullptr, study_.solver, FkOutputs{});
+    for (std::size_t k = 0; !f.summary.ok() && k < study_.cold.continuation.size(); ++k) {
+      const int stages = study_.cold.continuation[k];
+      FkGuess gs;
+      bool started = false;
+      for (int st = 1; st <= stages; ++st) {
+        f = solve_fk_resolved(robot, ws, st == stages ? rc : ramped(rc, static_cast<double>(st) / stages),
+                              started ? &gs : nullptr, study_.solver, FkOutputs{});
+        if (!f.summary.ok()) break;
+        gs = f.as_guess();
+        started = true;
+      }
+    }
+    *have = f.summary.ok() && study_.cold.warm_start;
+    if (*have) *g = f.as_guess();
+    return f;
+  };
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
@@ -787,13 +849,13 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.iterations >= 0) out->columns[C.iterations].i32[j] = 0;
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(IkStatus::invalid_input)];
-      have_guess = have_cmd_guess = false;
+      have_guess = have_cmd_guess = have_stiff_guess = false;
       continue;
     }
     if (w.iws_design != design || !w.iws) {
       w.iws.emplace(*robot);
       w.iws_design = design;
-      have_guess = have_cmd_guess = false;  // a guess of another robot
+      have_guess = have_cmd_guess = have_stiff_guess = false;  // a guess of another robot
     }
     const IkConditions ic = ik_conditions(*robot, w.idx);
 
@@ -842,6 +904,13 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     have_guess = ok && study_.cold.warm_start;
     if (have_guess) guess = sol.as_guess();
 
+    if (C.compliance >= 0 && ok) {
+      // The tip compliance at the IK solution: the FK at the IK actuation (chained along
+      // the row), then the implicit-function compliance as in FK studies.
+      const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_guess, &have_stiff_guess);
+      if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
+    }
+
     if (C.cc_status >= 0) {
       const CcIkSolution cc = solve_cc_ik(*robot, ic, opt);
       out->columns[C.cc_status].u8[j] = static_cast<std::uint8_t>(cc.status);
@@ -861,33 +930,12 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
         fc.feed = cc.feed;
         fc.base_rotation = cc.base_rotation;
         fc.loads = ic.loads;
-        ResolvedConditions rc;
-        std::string err;
-        if (resolve_conditions(*robot, fc, &rc, &err)) {
-          Workspace& ws = w.iws->fk;
-          FkSolution f;
-          if (have_cmd_guess) f = solve_fk_resolved(*robot, ws, rc, &cmd_guess, study_.solver, FkOutputs{});
-          if (!f.summary.ok()) f = solve_fk_resolved(*robot, ws, rc, nullptr, study_.solver, FkOutputs{});
-          for (std::size_t c = 0; !f.summary.ok() && c < study_.cold.continuation.size(); ++c) {
-            const int stages = study_.cold.continuation[c];
-            FkGuess g;
-            bool have = false;
-            for (int k = 1; k <= stages; ++k) {
-              f = solve_fk_resolved(*robot, ws, k == stages ? rc : ramped(rc, static_cast<double>(k) / stages),
-                                    have ? &g : nullptr, study_.solver, FkOutputs{});
-              if (!f.summary.ok()) break;
-              g = f.as_guess();
-              have = true;
-            }
-          }
-          have_cmd_guess = f.summary.ok() && study_.cold.warm_start;
-          if (f.summary.ok()) {
-            const Pose& reached = frame_pose(f);
-            put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
-            if (C.cmd_rot_err >= 0) {
-              put1(C.cmd_rot_err, j, Eigen::AngleAxisd(ic.target.R.transpose() * reached.R).angle());
-            }
-            cmd_guess = f.as_guess();
+        const FkSolution f = fk_at(*robot, fc, &cmd_guess, &have_cmd_guess);
+        if (f.summary.ok()) {
+          const Pose& reached = frame_pose(f);
+          put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
+          if (C.cmd_rot_err >= 0) {
+            put1(C.cmd_rot_err, j, Eigen::AngleAxisd(ic.target.R.transpose() * reached.R).angle());
           }
         }
       }
@@ -1048,22 +1096,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
         put1(C.d_shape, j, dd.shape);
       }
       put1(C.a3, j, sol.assumption3_error);
-      if (C.compliance >= 0) {
-        if (w.sws_design != design || !w.sws) {
-          w.sws.emplace(*robot);
-          w.sws_design = design;
-        }
-        // NaN outputs when the compliance cannot be evaluated (non-finite derivatives).
-        if (vcm_compliance(*robot, *w.sws, sol, opt, StiffnessOptions{}, &w.compliance)) {
-          const Compliance& cm = w.compliance;
-          double* d = f64(C.compliance, j);
-          for (int r = 0; r < 6; ++r)
-            for (int c = 0; c < 6; ++c) d[6 * r + c] = cm.C(r, c);  // [twist, wrench]
-          put3(C.k_dir, j, cm.directional);
-          out->columns[C.stable].u8[j] = cm.stability.stable ? 1 : 0;
-          put1(C.min_eig, j, cm.stability.min_stiffness_eigenvalue);
-        }
-      }
+      store_compliance(w, *robot, design, sol, out, j);
       if (C.lumped_k >= 0) {
         const LumpedComparison lc =
             compare_with_lumped_rod(*robot, sol, LumpedRodOptions{}, StiffnessOptions{});

@@ -219,6 +219,9 @@ class Engine {
  private:
   void solve_row(std::size_t row, Worker& w, RowResult* out) const;
   void solve_ik_row(std::size_t row, Worker& w, RowResult* out) const;
+  /// Compliance outputs (if requested) of the converged FK solution `sol` at point j.
+  void store_compliance(Worker& w, const Robot& robot, std::size_t design, const FkSolution& sol,
+                        RowResult* out, std::size_t j) const;
   /// The robot of the point at w.idx (nullptr for an invalid design) and its design index.
   const Robot* point_robot(Worker& w, std::size_t* design) const;
   IkConditions ik_conditions(const Robot& robot, const std::vector<std::size_t>& idx) const;

@@ -623,15 +623,15 @@ void read_solver(const YamlNode& s, Study* study) {
 void read_ik_outputs(const YamlNode& o, Study* study) {
   o.expect_map();
   for (const std::string& k : o.keys()) {
-    for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3",
-                                "stiffness", "lumped"}) {
+    for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3", "lumped"}) {
       if (k == fk_only) {
         o.at(k).fail("output '" + k + "' belongs to FK studies; an IK study stores: solver, tip, "
-                     "tip_rotation, actuation, rod_displacements, cc, cc_command");
+                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness");
       }
     }
   }
-  o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command"});
+  o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command",
+                "stiffness"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -640,6 +640,7 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
   s.rod_displacements = o.boolean_or("rod_displacements", s.rod_displacements);
   s.cc = o.boolean_or("cc", s.cc);
   s.cc_command = o.boolean_or("cc_command", s.cc_command);
+  s.stiffness = o.boolean_or("stiffness", s.stiffness);
   if (s.cc_command && !s.cc) {
     o.at("cc_command").fail("cc_command commands the VC robot with the CC IK's actuation, so it needs "
                             "the CC IK: expected cc: true as well (or cc_command: false)");

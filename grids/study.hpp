@@ -138,7 +138,8 @@ struct OutputSelection {
   int discrepancy_samples = 21;   ///< samples of the shape distance when shape_samples = 0
   bool assumption3 = false;       ///< assumption3_error
   /// compliance [twist, wrench], directional_stiffness [xyz], stable, min_stiffness_eigenvalue
-  /// (core/stiffness.hpp: implicit function theorem on the exact shooting Jacobian)
+  /// (core/stiffness.hpp: implicit function theorem on the exact shooting Jacobian);
+  /// in IK studies at the FK solution of the IK actuation of each reachable target
   bool stiffness = false;
   /// lumped_directional_stiffness [xyz], lumped_couple_error: the lumped Cosserat rod bent
   /// to the same tip orientation (core/lumped_rod.hpp; one-segment robots at feed 0)

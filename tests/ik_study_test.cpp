@@ -15,6 +15,7 @@
 #include "core/cc.hpp"
 #include "core/fk.hpp"
 #include "core/ik.hpp"
+#include "core/stiffness.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "grid_test_support.hpp"
@@ -38,6 +39,23 @@ const double* values(const Engine& e, const RowResult& r, const char* name, std:
 }
 std::uint8_t status(const Engine& e, const RowResult& r, const char* name, std::size_t j) {
   return r.columns[e.layout().index(name)].u8[j];
+}
+
+/// The conditions a point's stored actuation commands: `prefix` "" (VC) or "cc_" (CC);
+/// feed and base rotation from their columns, or the point's fixed values when they are
+/// not outputs; the point's loads.
+Conditions stored_conditions(const Engine& e, const RowResult& r, std::size_t j, const std::string& prefix,
+                             const IkConditions& ic) {
+  const int n = static_cast<int>(e.study().robot.segments.size());
+  const double* th = values(e, r, (prefix + "theta").c_str(), j);
+  const double* de = values(e, r, (prefix + "delta").c_str(), j);
+  Conditions c;
+  c.actuation = Actuation::configuration(std::vector<double>(th, th + n), std::vector<double>(de, de + n));
+  const int feed = e.layout().index(prefix + "feed"), phi = e.layout().index(prefix + "base_rotation");
+  c.feed = feed >= 0 ? *values(e, r, (prefix + "feed").c_str(), j) : ic.feed.value_or(0);
+  c.base_rotation = phi >= 0 ? *values(e, r, (prefix + "base_rotation").c_str(), j) : ic.base_rotation.value_or(0);
+  c.loads = ic.loads;
+  return c;
 }
 
 /// FK of `c` to a tight tolerance, by continuation from the straight robot when a cold
@@ -66,17 +84,9 @@ FkSolution fk(const Robot& robot, const Conditions& c) {
 
 /// The VC frame pose of the study's stored actuation at point (row, j).
 Pose vc_pose_of_outputs(const Engine& e, const RowResult& r, std::size_t j, const IkConditions& ic,
-                        const RobotSpec& spec, double feed, double phi) {
+                        const RobotSpec& spec) {
   const Robot robot(spec, "design");
-  const int n = robot.num_segments();
-  const double* th = values(e, r, "theta", j);
-  const double* de = values(e, r, "delta", j);
-  Conditions c;
-  c.actuation = Actuation::configuration(std::vector<double>(th, th + n), std::vector<double>(de, de + n));
-  c.feed = feed;
-  c.base_rotation = phi;
-  c.loads = ic.loads;
-  const FkSolution s = fk(robot, c);
+  const FkSolution s = fk(robot, stored_conditions(e, r, j, "", ic));
   EXPECT_TRUE(s.summary.ok()) << s.summary.message;
   return ic.target.frame == IkFrame::tip ? s.tip : s.rings.back();
 }
@@ -93,7 +103,7 @@ ik:
   target: {position: [0mm, 0mm, 90mm], tilt_azimuth: 30deg}
   max_feed: 80mm
   refine: true
-outputs: {cc: true, cc_command: true, rod_displacements: true, tip_rotation: true}
+outputs: {cc: true, cc_command: true, rod_displacements: true, tip_rotation: true, stiffness: true}
 axes:
   - {param: tip_force, values: [0g, 20g]}
   - {param: target_tilt, values: [0deg, 15deg]}
@@ -117,7 +127,7 @@ TEST(IkStudy, ParsesTargetAxesAndIkSection) {
   const OutputLayout L = output_layout(s);
   for (const char* v : {"status", "theta", "delta", "feed", "base_rotation", "position_error", "rotation_error",
                         "reached_position", "reached_rotation", "rod_displacement", "cc_status", "cc_theta",
-                        "cc_feed", "cc_command_position_error"}) {
+                        "cc_feed", "cc_command_position_error", "compliance", "directional_stiffness", "stable"}) {
     EXPECT_GE(L.index(v), 0) << v;
   }
   EXPECT_EQ(L.variables[L.index("status")].flag_meanings, "converged unreachable max_iterations invalid_input");
@@ -154,11 +164,11 @@ TEST(IkStudy, StoredActuationReachesEveryTargetInBothModels) {
       std::string err;
       ASSERT_TRUE(e.point_ik_conditions(row * L + j, &spec, &ic, &err)) << err;
       ASSERT_EQ(status(e, r, "status", j), 0);
-      const double feed = *values(e, r, "feed", j), phi = *values(e, r, "base_rotation", j);
+      const double feed = *values(e, r, "feed", j);
       EXPECT_GE(feed, 0);
       EXPECT_LE(feed, 0.08);
       // VC: FK of the stored actuation under the point's loads lands on the target.
-      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec, feed, phi);
+      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec);
       EXPECT_LT((p.p - ic.target.p).norm(), 1e-8);
       EXPECT_LT(angle_between(p.R, ic.target.R), 1e-7);
       EXPECT_LT(*values(e, r, "position_error", j), 1e-8);
@@ -168,12 +178,8 @@ TEST(IkStudy, StoredActuationReachesEveryTargetInBothModels) {
       // CC: the CC forward kinematics of the CC actuation lands on the target.
       if (status(e, r, "cc_status", j) == 0) {
         const Robot robot(spec, "design");
-        const double* th = values(e, r, "cc_theta", j);
-        const double* de = values(e, r, "cc_delta", j);
-        Conditions c;
-        c.actuation = Actuation::configuration({th[0], th[1]}, {de[0], de[1]});
-        c.feed = *values(e, r, "cc_feed", j);
-        c.base_rotation = *values(e, r, "cc_base_rotation", j);
+        Conditions c = stored_conditions(e, r, j, "cc_", ic);
+        c.loads = Loads{};  // the CC model has none
         ResolvedConditions rc;
         ASSERT_TRUE(resolve_conditions(robot, c, &rc, &err)) << err;
         const CcSolution cc = solve_cc(robot, rc, {});
@@ -190,6 +196,40 @@ TEST(IkStudy, StoredActuationReachesEveryTargetInBothModels) {
     }
   }
   EXPECT_GT(cc_checked, 10);
+}
+
+TEST(IkStudy, StiffnessAtTheIkSolutionEqualsDirectEvaluation) {
+  // The compliance stored at each target is that of the FK solution at the stored
+  // actuation (core/stiffness.hpp), evaluated independently here.
+  const Engine e(load(kFullPose));
+  const auto rows = run_rows(e, Backend::tbb, 2);
+  const std::size_t L = e.study().row_length();
+  int checked = 0;
+  for (const auto& [row, r] : rows) {
+    for (std::size_t j = 0; j < L; j += 2) {
+      SCOPED_TRACE("row " + std::to_string(row) + " point " + std::to_string(j));
+      RobotSpec spec;
+      IkConditions ic;
+      ASSERT_TRUE(e.point_ik_conditions(row * L + j, &spec, &ic, nullptr));
+      const Robot robot(spec, "design");
+      const FkSolution f = fk(robot, stored_conditions(e, r, j, "", ic));
+      ASSERT_TRUE(f.summary.ok());
+      StiffnessWorkspace sws(robot);
+      Compliance cm;
+      ASSERT_TRUE(vcm_compliance(robot, sws, f, e.study().solver, StiffnessOptions{}, &cm));
+      const double* C = values(e, r, "compliance", j);
+      for (int a = 0; a < 6; ++a) {
+        for (int b = 0; b < 6; ++b) {
+          EXPECT_NEAR(C[6 * a + b], cm.C(a, b), 1e-6 * cm.C.cwiseAbs().maxCoeff()) << a << "," << b;
+        }
+      }
+      const double* k = values(e, r, "directional_stiffness", j);
+      EXPECT_NEAR(k[0], cm.directional.x(), 1e-5 * std::abs(cm.directional.x()));
+      EXPECT_EQ(status(e, r, "stable", j), cm.stability.stable ? 1 : 0);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 12);
 }
 
 TEST(IkStudy, LoadsChangeTheActuationButNotTheCcModel) {
@@ -282,7 +322,7 @@ axes:
       ASSERT_TRUE(e.point_ik_conditions(r.row * 6 + j, &spec, &ic, nullptr));
       EXPECT_FALSE(ic.target.orientation);
       ASSERT_TRUE(ic.feed.has_value());
-      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec, *ic.feed, *values(e, r, "base_rotation", j));
+      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec);
       EXPECT_LT((p.p - ic.target.p).norm(), 1e-8) << "point " << j;
     }
   }
@@ -309,8 +349,7 @@ axes:
       IkConditions ic;
       ASSERT_TRUE(e.point_ik_conditions(row * 2 + j, &spec, &ic, nullptr));
       EXPECT_NEAR(spec.segments[0].material.diameter, row == 0 ? 0.3e-3 : 0.45e-3, 1e-15);
-      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec, *values(e, r, "feed", j),
-                                        *values(e, r, "base_rotation", j));
+      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec);
       EXPECT_LT((p.p - ic.target.p).norm(), 1e-6);
     }
   }
@@ -336,8 +375,8 @@ TEST(IkStudy, ConfigErrorsNameTheLineKeyAndExpectation) {
        "bad.yaml:6: key axes[0]: axis target_tilt sweeps the target orientation but ik.orientation is free"},
       {"kind: ik\nik: {target: {position: [0, 0, 0.09]}}\noutputs: {cc_command: true}\naxes:\n  - {param: target_x, values: [0mm]}\n",
        "expected cc: true as well"},
-      {"kind: ik\nik: {target: {position: [0, 0, 0.09]}}\noutputs: {stiffness: true}\naxes:\n  - {param: target_x, values: [0mm]}\n",
-       "output 'stiffness' belongs to FK studies"},
+      {"kind: ik\nik: {target: {position: [0, 0, 0.09]}}\noutputs: {lumped: true}\naxes:\n  - {param: target_x, values: [0mm]}\n",
+       "output 'lumped' belongs to FK studies"},
       {"ik: {target: {position: [0, 0, 0.09]}}\naxes:\n  - {param: theta1, values: [0deg]}\n",
        "bad.yaml:1: key ik: an `ik:` section needs `kind: ik`"},
       {"kind: ik\nik:\n  target: {position: [0, 0, 0.09]}\n  feed: 20mm\n  method: tip_to_base\naxes:\n  - {param: target_x, values: [0mm]}\n",
@@ -389,7 +428,7 @@ axes:
   for (const auto& [row, r] : rows) {
     for (std::size_t j = 0; j < 2; ++j) {
       ASSERT_TRUE(e.point_ik_conditions(row * 2 + j, &spec, &ic, nullptr));
-      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec, *ic.feed, *ic.base_rotation);
+      const Pose p = vc_pose_of_outputs(e, r, j, ic, spec);
       EXPECT_LT((p.p - ic.target.p).norm(), 1e-8);
     }
   }

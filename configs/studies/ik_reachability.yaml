@@ -9,12 +9,14 @@
 # Stored per target: the status (converged = reachable, unreachable with the closest
 # pose's error, max_iterations), the VC actuation (theta, delta per segment, feed, base
 # rotation, rod displacements), the reached pose, the same for the CC model, and the
-# error the VC robot makes when commanded with the CC answer (cc_command_*).
+# error the VC robot makes when commanded with the CC answer (cc_command_*), and the VC
+# tip compliance, directional stiffness and stability at each reachable target.
 #
 #   vcmap run configs/studies/ik_reachability.yaml -o ik_reachability.h5
 #   vcmap-plot reach ik_reachability.h5 --x target_x --y target_y --sel tip_force=0.196
 #   vcmap-plot map ik_reachability.h5 cc_command_position_error --x target_x --y target_y --sel tip_force=0
 #   vcmap-plot map ik_reachability.h5 feed --x target_x --y target_y --sel tip_force=0
+#   vcmap-plot map ik_reachability.h5 directional_stiffness --x target_x --y target_y --sel tip_force=0 --sel xyz=y
 name: paper robot IK reachability at z = 90 mm, VC and CC
 description: >-
   Reachability of identity-orientation tip targets in the plane z_w = 90 mm by the VC and
@@ -42,3 +44,4 @@ outputs:
   rod_displacements: true
   cc: true
   cc_command: true
+  stiffness: true
