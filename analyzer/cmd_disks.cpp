@@ -1,6 +1,8 @@
 // vcmap disks: the VCM against the discrete-disk multi-rod Cosserat model (issue 8,
 // the paper's Fig. 8) for one configuration, or for the scenarios of a file / Fig. 8, or
 // an assumption map over bend angle, disk count and load (--map, HDF5 output).
+#include <unistd.h>
+
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
@@ -43,6 +45,17 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
   if (f.fig8 || !f.scenarios.empty()) throw InputError("--map excludes --fig8 and --scenarios");
   if (std::filesystem::exists(f.output) && !f.force)
     throw InputError("'" + f.output + "' exists; pass --force to overwrite it");
+  {
+    // Before hours of solving: the output's folder must exist and be writable.
+    const std::filesystem::path dir = std::filesystem::absolute(f.output).parent_path();
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec)) {
+      throw InputError("-o " + f.output + ": folder '" + dir.string() + "' does not exist: expected an existing folder");
+    }
+    if (access(dir.c_str(), W_OK) != 0) {
+      throw InputError("-o " + f.output + ": folder '" + dir.string() + "' is not writable");
+    }
+  }
   out::DiskMapConfig cfg = out::load_disk_map(f.map);
   if (f.disk_tolerance > 0) cfg.disk_options.tolerance = f.disk_tolerance;
   if (!f.max_step.empty()) {

@@ -60,4 +60,13 @@ TEST(CliDisksMap, BadConfigNamesLineAndKey) {
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "x.h5"));
 }
 
+TEST(CliDisksMap, MissingOutputFolderIsRefusedBeforeSolving) {
+  vcmap::out::testing::TempDir dir;
+  const std::string out = (dir.path() / "no_such_folder" / "x.h5").string();
+  const Result r = run("disks --map " VCMAP_SOURCE_DIR "/configs/disks/small_map.yaml -o " + out);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("no_such_folder' does not exist"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("row 1/"), std::string::npos) << "nothing was solved: " << r.out;
+}
+
 }  // namespace
