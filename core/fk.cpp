@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <limits>
 
@@ -193,6 +194,23 @@ FkGuess FkSolution::as_guess() const {
 namespace {
 
 /// The solver's view of the problem in scaled variables z = x ./ xscale, r_s = r ./ rscale.
+/// Integration observer that records every node (position, frame, p' and curvature).
+struct NodeObserver {
+  std::vector<NodeRecord>* nodes;
+  void operator()(double s, int region, const State<double>& y, const RegionParams<double>& P) const {
+    NodeRecord rec;
+    rec.s = s;
+    rec.region = region;
+    rec.p = y.p;
+    rec.R = y.R;
+    Vec3<double> v, u;
+    strains(P, y, &v, &u);
+    rec.dp = y.R * v;
+    rec.u = u.head<2>();
+    nodes->push_back(rec);
+  }
+};
+
 /// Keeps the tip and ring poses of the last accepted point (set by accept()).
 class ScaledProblem {
  public:
@@ -209,10 +227,23 @@ class ScaledProblem {
   Eigen::VectorXd to_z(const Eigen::VectorXd& x) const { return x.cwiseQuotient(ws_.xscale); }
 
   /// Fine residual at z (one scalar integration); remembers the poses as the trial.
+  /// With record_nodes(), the integration also records its nodes (for shapes and
+  /// assumption 3), so that the converged point needs no extra integration.
   bool residual(const Eigen::VectorXd& z, Eigen::VectorXd* rs) {
     ++sum_->integrations;
     xbuf_ = z.cwiseProduct(ws_.xscale);
-    const bool ok = shooting_residual(robot_, ws_, rc_, opt_, xbuf_, &rbuf_, &trial_tip_, &trial_rings_);
+    bool ok;
+    if (record_) {
+      trial_nodes_.clear();
+      rbuf_.resize(xbuf_.size());
+      State<double> tip_state;
+      ok = detail::shoot<double>(robot_, rc_, opt_.integrator, opt_.steps_per_region, xbuf_.data(), rbuf_.data(),
+                                 &tip_state, &trial_rings_, ws_.params, ws_.scratch, NodeObserver{&trial_nodes_});
+      trial_tip_ = tip_pose_of(robot_, tip_state);
+      trial_x_ = xbuf_;
+    } else {
+      ok = shooting_residual(robot_, ws_, rc_, opt_, xbuf_, &rbuf_, &trial_tip_, &trial_rings_);
+    }
     *rs = rbuf_.cwiseQuotient(ws_.rscale);
     return ok && rs->allFinite();
   }
@@ -221,6 +252,17 @@ class ScaledProblem {
     ws_.rings = trial_rings_;
     tip_ = trial_tip_;
     have_pose_ = true;
+    if (record_) {
+      ws_.nodes.swap(trial_nodes_);
+      nodes_x_ = trial_x_;
+    }
+  }
+  /// Record the nodes of every residual integration (see residual()).
+  void record_nodes() { record_ = true; }
+  /// True if ws.nodes are those of the integration at exactly x (the current point).
+  bool nodes_at(const Eigen::VectorXd& x) const {
+    return record_ && have_pose_ && nodes_x_.size() == x.size() &&
+           std::memcmp(nodes_x_.data(), x.data(), sizeof(double) * x.size()) == 0;
   }
   bool have_pose() const { return have_pose_; }
   const Pose& tip() const { return tip_; }
@@ -280,6 +322,9 @@ class ScaledProblem {
   SolveSummary* sum_;
   Pose trial_tip_, tip_;
   std::vector<Pose> trial_rings_;
+  bool record_ = false;
+  std::vector<NodeRecord> trial_nodes_;
+  Eigen::VectorXd trial_x_, nodes_x_;
   bool have_pose_ = false;
   Eigen::VectorXd xbuf_, rbuf_;  ///< reused buffers of residual()
 };
@@ -477,31 +522,29 @@ bool broyden(ScaledProblem& prob, const FkOptions& opt, SolveSummary* sum, Eigen
   }
 }
 
+/// Shape samples and the assumption-3 error of `sol` from the nodes of its integration.
+void outputs_from_nodes(const Robot& robot, const ResolvedConditions& rc, const FkOutputs& outputs,
+                        const std::vector<NodeRecord>& nodes, FkSolution* sol);
+
+/// Integrates at sol->x recording the nodes, then the outputs (one extra integration).
 void record_outputs(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                     const FkOptions& opt, const FkOutputs& outputs, FkSolution* sol) {
-  const int n = robot.num_segments();
   Eigen::VectorXd r;
   ws.nodes.clear();
-  auto observer = [&](double s, int region, const State<double>& y,
-                      const RegionParams<double>& P) {
-    NodeRecord rec;
-    rec.s = s;
-    rec.region = region;
-    rec.p = y.p;
-    rec.R = y.R;
-    Vec3<double> v, u;
-    strains(P, y, &v, &u);
-    rec.dp = y.R * v;
-    rec.u = u.head<2>();
-    ws.nodes.push_back(rec);
-  };
   r.resize(sol->x.size());
   State<double> tip_state;
   detail::shoot<double>(robot, rc, opt.integrator, opt.steps_per_region, sol->x.data(), r.data(),
-                        &tip_state, &sol->rings, ws.params, ws.scratch, observer);
+                        &tip_state, &sol->rings, ws.params, ws.scratch, NodeObserver{&ws.nodes});
+  outputs_from_nodes(robot, rc, outputs, ws.nodes, sol);
+  sol->tip = tip_pose_of(robot, tip_state);
+}
+
+void outputs_from_nodes(const Robot& robot, const ResolvedConditions& rc, const FkOutputs& outputs,
+                        const std::vector<NodeRecord>& nodes, FkSolution* sol) {
+  const int n = robot.num_segments();
   if (outputs.assumption3) {
     double worst = 0;
-    for (const NodeRecord& nd : ws.nodes) {
+    for (const NodeRecord& nd : nodes) {
       const int first_seg = std::max(nd.region, 1) - 1;
       double sum = 0;
       int count = 0;
@@ -524,15 +567,15 @@ void record_outputs(const Robot& robot, Workspace& ws, const ResolvedConditions&
     for (std::size_t q = 0; q < outputs.shape_samples.size(); ++q) {
       const double s = std::clamp(outputs.shape_samples[q], 0.0, 1.0) * Ltot;
       if (s >= s_end) {
-        const NodeRecord& last = ws.nodes.back();
+        const NodeRecord& last = nodes.back();
         sol->shape[q] = last.p + last.R.col(2) * (s - s_end);
         continue;
       }
       // Nodes are sorted by s (ring nodes appear twice with equal s); find the interval.
-      if (k > 0 && ws.nodes[k].s > s) k = 0;
-      while (k + 1 < ws.nodes.size() && ws.nodes[k + 1].s <= s) ++k;
-      const NodeRecord& a = ws.nodes[k];
-      const NodeRecord& b = ws.nodes[std::min(k + 1, ws.nodes.size() - 1)];
+      if (k > 0 && nodes[k].s > s) k = 0;
+      while (k + 1 < nodes.size() && nodes[k + 1].s <= s) ++k;
+      const NodeRecord& a = nodes[k];
+      const NodeRecord& b = nodes[std::min(k + 1, nodes.size() - 1)];
       const double h = b.s - a.s;
       if (h <= 0) {
         sol->shape[q] = a.p;
@@ -544,7 +587,6 @@ void record_outputs(const Robot& robot, Workspace& ws, const ResolvedConditions&
                       (-2 * t3 + 3 * t2) * b.p + (t3 - t2) * h * b.dp;
     }
   }
-  sol->tip = tip_pose_of(robot, tip_state);
 }
 
 }  // namespace
@@ -586,6 +628,7 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
     return sol;
   }
   ScaledProblem prob(robot, ws, rc, opt, &sum);
+  if (!outputs.shape_samples.empty() || outputs.assumption3) prob.record_nodes();
   const bool warm = guess && guess->x.size() == N;
   Eigen::VectorXd z = warm ? prob.to_z(guess->x) : Eigen::VectorXd::Zero(N).eval();
   Eigen::VectorXd rs;
@@ -620,7 +663,13 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
   for (int k = 0; k < n; ++k) sol.mu[k] = sol.x.segment<2>(6 + 2 * k);
   sol.rings.assign(n, Pose{});
   if (!sol.x.allFinite()) return sol;
-  if (!outputs.shape_samples.empty() || outputs.assumption3 || !prob.have_pose()) {
+  const bool need_nodes = !outputs.shape_samples.empty() || outputs.assumption3;
+  if (need_nodes && prob.nodes_at(sol.x)) {
+    // The converged point's own integration recorded the nodes: no extra integration.
+    outputs_from_nodes(robot, rc, outputs, ws.nodes, &sol);
+    sol.tip = prob.tip();
+    sol.rings = ws.rings;
+  } else if (need_nodes || !prob.have_pose()) {
     record_outputs(robot, ws, rc, opt, outputs, &sol);
     ++sum.integrations;
   } else {
