@@ -261,7 +261,7 @@ class ScaledProblem {
   void record_nodes() { record_ = true; }
   /// True if ws.nodes are those of the integration at exactly x (the current point).
   bool nodes_at(const Eigen::VectorXd& x) const {
-    return record_ && have_pose_ && nodes_x_.size() == x.size() &&
+    return record_ && have_pose_ && x.size() > 0 && nodes_x_.size() == x.size() &&
            std::memcmp(nodes_x_.data(), x.data(), sizeof(double) * x.size()) == 0;
   }
   bool have_pose() const { return have_pose_; }
