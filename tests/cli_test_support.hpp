@@ -24,6 +24,11 @@ namespace vcmap::cli_testing {
 
 namespace fs = std::filesystem;
 
+#ifdef VCMAP_SOURCE_DIR
+inline const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";        ///< shipped studies
+inline const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";  ///< test studies
+#endif
+
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::ostringstream s;

@@ -31,13 +31,7 @@ namespace fs = std::filesystem;
 
 const char* kExe = VCMAP_EXE;
 const char* kMpiexec = VCMAP_MPIEXEC;
-const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";
-const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";
-
-using cli_testing::Child;
-using cli_testing::compare_h5;
-using cli_testing::Result;
-using cli_testing::slurp;
+using namespace cli_testing;  // Child, Result, slurp, compare_h5, kStudies, kTestStudies
 
 /// Starts `vcmap args...`, under `mpiexec -n ranks` when ranks > 0, in a new process group.
 Child spawn(int ranks, const std::vector<std::string>& args, const fs::path& dir) {
@@ -55,7 +49,6 @@ Child spawn(int ranks, const std::vector<std::string>& args, const fs::path& dir
                                      {"OMPI_MCA_rmaps_base_oversubscribe", "1"}});
 }
 
-using cli_testing::wait_for;
 
 Result run(int ranks, const std::vector<std::string>& args, const fs::path& dir) {
   return cli_testing::finish(spawn(ranks, args, dir));

@@ -31,13 +31,7 @@ const char* kExe = VCMAP_EXE;
 #else
 const char* kExe = VCMAP_BINARY_DIR "/analyzer/vcmap";
 #endif
-const std::string kStudies = VCMAP_SOURCE_DIR "/configs/studies/";
-const std::string kTestStudies = VCMAP_SOURCE_DIR "/tests/data/studies/";
-
-using cli_testing::Child;
-using cli_testing::compare_h5;
-using cli_testing::Result;
-using cli_testing::slurp;
+using namespace cli_testing;  // Child, Result, slurp, compare_h5, kStudies, kTestStudies
 
 /// vcmap with `args`, its output in files under `dir`.
 Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
@@ -46,7 +40,6 @@ Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
   return cli_testing::spawn_process(argv, dir);
 }
 
-using cli_testing::wait_for;
 
 Result run(const std::vector<std::string>& args, const fs::path& dir) { return cli_testing::finish(spawn(args, dir)); }
 
