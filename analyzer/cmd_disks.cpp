@@ -15,6 +15,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "outputs/study_runner.hpp"
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
 #include "core/units.hpp"
@@ -72,7 +73,7 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
   });
   const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
   out::write_disk_map(cfg, res, f.output, f.force,
-                      {{"history", iso_time_now() + " " + command_line},
+                      {{"history", out::iso_time_now() + " " + command_line},
                        {"software", version}});
   std::size_t ok = 0;
   double disk_time = 0;

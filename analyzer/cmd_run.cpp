@@ -1,5 +1,5 @@
-// vcmap run: evaluates a study (grids/engine) and streams it into an HDF5 file
-// (outputs/study_writer), with progress, interruption and resume.
+// vcmap run: evaluates a study into an HDF5 file through the library's study runner
+// (outputs/study_runner.hpp); this file only turns flags into RunOptions and prints.
 //
 //   vcmap run [STUDY.yaml] [-o OUT.h5] [--backend tbb|openmp] [--threads N] [--quiet]
 //             [--force] [--resume]
@@ -9,34 +9,23 @@
 // SIGINT/SIGTERM stop cleanly: rows in flight are finished and written, the .partial is
 // flushed and kept, and the command exits with 128 + signal and says how to resume. A
 // second signal kills at once (the .partial stays readable as of its last flush).
+// Under mpirun (-DVCMAP_MPI=ON build) the runner's MPI strategy distributes the rows.
 #include <unistd.h>
 
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
-#include <iomanip>
 #include <iostream>
 #include <memory>
-#include <optional>
-#include <span>
-#include <sstream>
-#include <thread>
+#include <string>
 
-#include "vcmap/version.hpp"
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
-#include "core/config.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
-#include "outputs/study_writer.hpp"
-#include "outputs/xdmf.hpp"
-#ifdef VCMAP_MPI
-#include "analyzer/run_mpi.hpp"
-#endif
+#include "outputs/study_runner.hpp"
 
 namespace vcmap::cli {
 
@@ -79,12 +68,6 @@ class SignalGuard {
   struct sigaction old_int_ {}, old_term_ {};
 };
 
-std::string hostname() {
-  char buf[256] = {0};
-  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
-  return buf;
-}
-
 std::string duration_text(double s) {
   if (!std::isfinite(s) || s < 0) return "?";
   const long t = static_cast<long>(s + 0.5);
@@ -95,97 +78,6 @@ std::string duration_text(double s) {
     std::snprintf(buf, sizeof buf, "%ld:%02ld", t / 60, t % 60);
   }
   return buf;
-}
-
-std::string solver_options_yaml(const grid::Study& s) {
-  const FkOptions& o = s.solver;
-  std::ostringstream os;
-  os << "integrator: " << (o.integrator == Integrator::rk4 ? "rk4" : "euler") << "\n"
-     << "steps_per_region: " << o.steps_per_region << "\n"
-     << "jacobian: "
-     << (o.jacobian == JacobianMethod::automatic            ? "ad"
-         : o.jacobian == JacobianMethod::forward_difference ? "fd"
-                                                            : "cd")
-     << "\n"
-     << "jacobian_steps_per_region: " << o.jacobian_steps_per_region << "\n"
-     << "tolerance: " << format_exact(o.tolerance) << "\n"
-     << "max_iterations: " << o.max_iterations << "\n"
-     << "broyden: " << (o.broyden ? "true" : "false") << "\n"
-     << "max_broyden_iterations: " << o.max_broyden_iterations << "\n"
-     << "plain_newton: " << (o.plain_newton ? "true" : "false") << "\n"
-     << "fd_step: " << format_exact(o.fd_step) << "\n"
-     << "continuation: [";
-  for (std::size_t i = 0; i < s.cold.continuation.size(); ++i) {
-    os << (i ? ", " : "") << s.cold.continuation[i];
-  }
-  os << "]\nwarm_start: " << (s.cold.warm_start ? "true" : "false") << "\n";
-  if (s.kind == grid::StudyKind::ik) {
-    const IkOptions& k = s.ik.options;
-    os << "ik:\n"
-       << "  method: " << to_string(k.method) << "\n"
-       << "  integrator: " << (k.integrator == Integrator::rk4 ? "rk4" : "euler") << "\n"
-       << "  steps_per_region: " << k.steps_per_region << "\n"
-       << "  position_tolerance: " << format_exact(k.position_tolerance) << "\n"
-       << "  rotation_tolerance: " << format_exact(k.rotation_tolerance) << "\n"
-       << "  max_iterations: " << k.max_iterations << "\n"
-       << "  max_feed: " << (std::isfinite(k.max_feed) ? format_exact(k.max_feed) : std::string(".inf")) << "\n"
-       << "  continuation: " << (k.continuation ? "true" : "false") << "\n"
-       << "  refine: " << (k.refine ? "true" : "false") << "\n"
-       << "  orientation_weight: " << format_exact(k.orientation_weight) << "\n";
-  }
-  return os.str();
-}
-
-out::Variable::Type to_out(grid::ValueType t) {
-  switch (t) {
-    case grid::ValueType::f64: return out::Variable::Type::f64;
-    case grid::ValueType::u8: return out::Variable::Type::u8;
-    case grid::ValueType::i32: return out::Variable::Type::i32;
-  }
-  return out::Variable::Type::f64;
-}
-
-/// The HDF5 schema of a study: its axes, the engine's trailing dims and variables.
-out::StudySchema make_schema(const grid::Engine& engine) {
-  const grid::Study& s = engine.study();
-  out::StudySchema schema;
-  for (const grid::GridAxis& a : s.axes) {
-    out::Axis ax;
-    ax.name = a.name;
-    ax.values = a.values.front();
-    ax.units = a.params.front().units;
-    ax.long_name = a.params.front().long_name;
-    if (a.zipped()) {
-      ax.long_name += " (zipped with";
-      for (std::size_t m = 1; m < a.params.size(); ++m) ax.long_name += " " + a.params[m].name;
-      ax.long_name += ")";
-    }
-    schema.axes.push_back(std::move(ax));
-  }
-  for (const grid::TrailingDimension& d : engine.layout().trailing) {
-    out::TrailingDim t;
-    t.name = d.name;
-    t.size = d.size;
-    t.labels = d.labels;
-    t.coords = d.coords;
-    t.units = d.units;
-    t.long_name = d.long_name;
-    schema.trailing.push_back(std::move(t));
-  }
-  for (const grid::OutputVariable& v : engine.layout().variables) {
-    out::Variable var;
-    var.name = v.name;
-    var.type = to_out(v.type);
-    var.trailing = v.trailing;
-    var.units = v.units;
-    var.long_name = v.long_name;
-    if (!v.flag_values.empty()) {
-      var.extra_attrs.emplace_back("flag_values", v.flag_values);
-      var.extra_attrs.emplace_back("flag_meanings", v.flag_meanings);
-    }
-    schema.variables.push_back(std::move(var));
-  }
-  return schema;
 }
 
 /// Progress on stderr: a redrawn bar on a terminal, plain lines every few seconds
@@ -207,20 +99,24 @@ class ProgressPrinter {
     const double rate = p.elapsed > 0 ? p.points_done / p.elapsed : 0.0;
     const double eta = rate > 0 ? (p.points_total - p.points_done) / rate : NAN;
     const std::size_t failed = p.points_done - p.status_counts[0];
+    char failed_text[48] = "";
+    if (p.status_known) std::snprintf(failed_text, sizeof failed_text, "  failed %zu", failed);
     char buf[256];
     if (mode_ == Mode::bar) {
       constexpr int kWidth = 30;
       const int fill = static_cast<int>(frac * kWidth);
       std::string bar(fill, '#');
       bar.resize(kWidth, '.');
-      std::snprintf(buf, sizeof buf, "\r[%s] %5.1f%%  %zu/%zu points  %.0f points/s  ETA %s  failed %zu  ",
+      std::snprintf(buf, sizeof buf, "\r[%s] %5.1f%%  %zu/%zu points  %.0f points/s  ETA %s%s  ",
                     bar.c_str(), 100 * frac, p.points_done, p.points_total, rate,
-                    duration_text(eta).c_str(), failed);
+                    duration_text(eta).c_str(), failed_text);
       std::cerr << buf << std::flush;
       drawn_ = true;
     } else {
-      std::snprintf(buf, sizeof buf, "progress: %.1f%% (%zu/%zu points, %.0f points/s, ETA %s, %zu failed)\n",
-                    100 * frac, p.points_done, p.points_total, rate, duration_text(eta).c_str(), failed);
+      char failed_line[48] = "";
+      if (p.status_known) std::snprintf(failed_line, sizeof failed_line, ", %zu failed", failed);
+      std::snprintf(buf, sizeof buf, "progress: %.1f%% (%zu/%zu points, %.0f points/s, ETA %s%s)\n",
+                    100 * frac, p.points_done, p.points_total, rate, duration_text(eta).c_str(), failed_line);
       std::cerr << buf << std::flush;
     }
   }
@@ -258,6 +154,90 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
+/// What the command shows of a run: the plan, progress, MPI rank errors.
+class CliObserver : public out::RunObserver {
+ public:
+  CliObserver(bool quiet, double progress_interval)
+      : quiet_(quiet),
+        printer_(quiet ? ProgressPrinter::Mode::none
+                 : isatty(STDERR_FILENO) ? ProgressPrinter::Mode::bar
+                                         : ProgressPrinter::Mode::lines,
+                 progress_interval) {}
+
+  void started(const out::RunStart& s) override {
+    if (quiet_) return;
+    const grid::Study& study = *s.study;
+    if (!s.note.empty()) std::cerr << s.note << "\n";
+    std::cerr << "study: " << study.name << " (" << study.source << ")\n"
+              << "grid: " << study.point_count() << " points = " << study.row_count() << " rows x "
+              << study.row_length() << " (" << study.axes.back().name << ", warm-started)";
+    if (s.resume) std::cerr << "; resuming: " << s.rows << " rows left";
+    if (s.ranks > 1 || !s.distribution.empty()) {
+      std::cerr << "\nmpi: " << s.ranks << " rank(s) x " << s.threads << " thread(s) (" << grid::to_string(s.backend)
+                << "), " << s.distribution << " distribution; writing " << s.partial.string()
+                << " (parallel HDF5, collective writes)\n";
+    } else {
+      std::cerr << "\nbackend: " << grid::to_string(s.backend) << ", " << s.threads << " thread(s); writing "
+                << s.partial.string() << "\n";
+    }
+  }
+  void progress(const grid::Progress& p) override { printer_.update(p); }
+  void computed() override { printer_.finish(); }
+  void rank_error(int rank, int size, const std::string& what) override {
+    std::cerr << "vcmap: error (rank " << rank << " of " << size << "): " << what << "\n";
+  }
+
+ private:
+  bool quiet_;
+  ProgressPrinter printer_;
+};
+
+/// Prints the end of a run and returns the exit code.
+int report_run(const out::RunReport& r, const RunFlags& f, const std::string& resume_cmd) {
+  if (r.outcome == out::RunReport::Outcome::failed_elsewhere) return kExitInputError;
+  const bool mpi = !r.distribution.empty();
+  const int sig = g_signal ? static_cast<int>(g_signal) : SIGINT;
+  if (!r.primary) return r.outcome == out::RunReport::Outcome::interrupted ? 128 + sig : kExitOk;
+  char rate[96];
+  std::snprintf(rate, sizeof rate, mpi ? "%.2f s, %.0f points/s" : "%.1f s, %.0f points/s", r.wall_seconds,
+                r.points_per_second());
+  if (mpi && !f.quiet) {
+    for (std::size_t k = 0; k < r.rank_figures.size(); ++k) {
+      const out::RankFigures& a = r.rank_figures[k];
+      std::fprintf(stderr,
+                   "rank %zu: %.0f rows, engine %.2f s, collective writes %.3f s, flushes %.3f s, "
+                   "round waits %.3f s, %.0f bytes uncompressed\n",
+                   k, a.rows, a.engine_seconds, a.write_seconds, a.flush_seconds, a.wait_seconds, a.bytes);
+    }
+  }
+  if (r.outcome == out::RunReport::Outcome::interrupted) {
+    std::cerr << "interrupted by " << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << ": " << r.rows_this_run << " of "
+              << r.rows_planned << " rows written this run (" << r.rows_done << " of " << r.row_count
+              << " in total), " << rate << "; failures: " << r.failures << "\n"
+              << "partial results kept in " << r.partial.string() << "\n"
+              << "resume with: " << resume_cmd
+              << (mpi ? " (under mpirun with any number of ranks, or without)" : "") << "\n";
+    return 128 + sig;
+  }
+  if (!f.quiet) {
+    std::cerr << "done: " << r.points_this_run << " points";
+    if (r.resumed) std::cerr << " (resumed)";
+    if (mpi) std::cerr << ", " << r.ranks << " rank(s) x " << r.threads << " thread(s), " << r.distribution;
+    std::cerr << ", failures: " << r.failures << ", wall time " << rate << "\n";
+    if (!mpi) {
+      char wr[160];
+      std::snprintf(wr, sizeof wr,
+                    "writer: %.2f s in the writer on the calling thread, %.1f %% of the wall time", r.write_seconds,
+                    r.wall_seconds > 0 ? 100 * r.write_seconds / r.wall_seconds : 0.0);
+      std::cerr << wr << "\n";
+    }
+  }
+  std::cout << "wrote " << r.output.string();
+  if (!r.xmf.empty()) std::cout << " (ParaView: " << r.xmf.string() << ")";
+  std::cout << "\n";
+  return kExitOk;
+}
+
 int run_study(const RunFlags& f, const std::string& command_line) {
   const bool embedded = f.study.empty();
   const grid::Study study = embedded ? grid::default_study() : grid::load_study_file(f.study);
@@ -269,75 +249,26 @@ int run_study(const RunFlags& f, const std::string& command_line) {
                       : fs::path(fs::path(f.study).stem().string() + ".h5");
   }
   if (f.resume && f.force) throw InputError("--resume and --force exclude each other");
-
-  const grid::Engine engine(study);
-  out::StudySchema schema = make_schema(engine);
-  const std::string start = iso_time_now();
-  const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
-  const int threads = f.threads > 0 ? f.threads
-                                    : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  schema.attributes = {
-      {"title", study.name},
-      {"Conventions", std::string("CF-1.8")},
-      {"source", version},
-      {"history", start + " " + command_line},
-      {"comment", study.description.empty() ? std::string("vcmap study") : study.description},
-      {"config_yaml", study.config_text},
-      {"study_source", study.source},
-      {"robot_yaml", emit_robot_yaml(study.robot)},
-      {"robot_source", study.robot_source},
-      {"solver_options", solver_options_yaml(study)},
-      {"vcmap_version", std::string(VCMAP_VERSION)},
-      {"git_revision", std::string(VCMAP_GIT_REVISION)},
-      {"backend", std::string(grid::to_string(*backend))},
-      {"threads", static_cast<std::int64_t>(threads)},
-      {"host", hostname()},
-      {"start_time", start},
-  };
-
-  out::WriterOptions wo;
-  wo.force = f.force;
-  wo.deflate_level = f.deflate;
-  wo.flush_interval = std::chrono::duration<double>(f.flush_interval);
-  wo.resume_must_match = {"config_yaml", "robot_yaml", "solver_options"};
   const std::string resume_cmd =
       "vcmap run" + (embedded ? std::string() : " " + shell_quote(f.study)) + " -o " +
       shell_quote(output.string()) + " --resume";
 
-#ifdef VCMAP_MPI
-  if (launched_by_mpi()) {
-    MpiRunContext mc;
-    mc.study = &study;
-    mc.engine = &engine;
-    mc.schema = schema;
-    mc.writer_options = wo;
-    mc.output = output;
-    mc.resume = f.resume;
-    mc.force = f.force;
-    mc.quiet = f.quiet;
-    mc.threads = f.threads;
-    mc.backend = *backend;
-    mc.distribution = f.distribution;
-    mc.progress_interval = f.progress_interval;
-    mc.resume_cmd = resume_cmd;
-    mc.stop = &g_stop;
-    mc.signal = &g_signal;
-    SignalGuard guard;
-    return run_study_mpi(mc);
-  }
-#endif
-
-  std::optional<out::StudyWriter> writer;
-  std::vector<std::size_t> rows;
+  out::RunOptions o;
+  o.strategy = out::launched_by_mpi() && out::mpi_available() ? out::RunStrategy::mpi : out::RunStrategy::serial;
+  o.backend = *backend;
+  o.threads = f.threads;
+  o.resume = f.resume;
+  o.force = f.force;
+  o.deflate_level = f.deflate;
+  o.flush_interval = f.flush_interval;
+  o.command_line = command_line;
+  o.distribution = f.distribution;
+  o.stop = &g_stop;
+  CliObserver observer(f.quiet, f.progress_interval);
+  out::RunReport report;
   try {
-    if (f.resume) {
-      writer.emplace(out::StudyWriter::open_for_resume(output, schema, wo));
-      rows = writer->missing_rows();
-    } else {
-      writer.emplace(out::StudyWriter::create(output, schema, wo));
-      rows.resize(study.row_count());
-      for (std::size_t r = 0; r < rows.size(); ++r) rows[r] = r;
-    }
+    SignalGuard guard;
+    report = out::run_study(study, output, o, &observer);
   } catch (const out::ResumeMismatch& e) {
     throw InputError("the study changed since the interrupted run; refusing to resume (" +
                      std::string(e.what()) +
@@ -351,96 +282,7 @@ int run_study(const RunFlags& f, const std::string& command_line) {
     }
     throw InputError(std::string(e.what()) + hint);
   }
-
-  if (!f.quiet) {
-    std::cerr << "study: " << study.name << " (" << study.source << ")\n"
-              << "grid: " << study.point_count() << " points = " << study.row_count() << " rows x "
-              << study.row_length() << " (" << study.axes.back().name << ", warm-started)";
-    if (f.resume) std::cerr << "; resuming: " << rows.size() << " rows left";
-    std::cerr << "\nbackend: " << grid::to_string(*backend) << ", " << threads << " thread(s); writing "
-              << writer->partial_path().string() << "\n";
-  }
-
-  ProgressPrinter::Mode mode = f.quiet ? ProgressPrinter::Mode::none
-                               : isatty(STDERR_FILENO) ? ProgressPrinter::Mode::bar
-                                                       : ProgressPrinter::Mode::lines;
-  ProgressPrinter printer(mode, f.progress_interval);
-  grid::EngineOptions eo;
-  eo.backend = *backend;
-  eo.threads = threads;
-
-  grid::RunSummary sum;
-  double write_seconds = 0;  // time the calling thread spends in the writer (I/O only)
-  // Workers compress their rows (shuffle + deflate, exactly as HDF5's filters would);
-  // the calling thread only writes the finished chunks.
-  const out::StudySchema& wschema = writer->schema();
-  const out::WriterOptions& wopts = writer->options();
-  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
-    thread_local std::vector<out::ConstBuffer> views;
-    views.clear();
-    for (const grid::RowResult::Column& c : r.columns) {
-      switch (c.type) {
-        case grid::ValueType::f64: views.emplace_back(std::span<const double>(c.f64)); break;
-        case grid::ValueType::u8: views.emplace_back(std::span<const std::uint8_t>(c.u8)); break;
-        case grid::ValueType::i32: views.emplace_back(std::span<const std::int32_t>(c.i32)); break;
-      }
-    }
-    out::StudyWriter::encode_row(wschema, wopts, std::span<const out::ConstBuffer>(views), &r.encoded,
-                                 &r.encode_scratch);
-  };
-  {
-    SignalGuard guard;
-    sum = engine.run(
-        rows, eo,
-        [&](const grid::RowResult& r) {
-          const auto w0 = std::chrono::steady_clock::now();
-          writer->write_encoded_row(r.row, r.encoded);
-          write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-        },
-        [&](const grid::Progress& p) { printer.update(p); }, &g_stop);
-    printer.finish();
-  }
-
-  auto failures = [&]() { return grid::describe_failures(study.kind, sum.status_counts); };
-  char rate[64];
-  std::snprintf(rate, sizeof rate, "%.1f s, %.0f points/s", sum.wall_seconds, sum.points_per_second());
-
-  if (sum.interrupted) {
-    writer->close();
-    const int sig = g_signal ? static_cast<int>(g_signal) : SIGINT;
-    std::cerr << "interrupted by " << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << ": " << sum.rows_done
-              << " of " << rows.size() << " rows written this run (" << writer->rows_done() << " of "
-              << writer->row_count() << " in total), " << rate << "; failures: " << failures() << "\n"
-              << "partial results kept in " << writer->partial_path().string() << "\n"
-              << "resume with: " << resume_cmd << "\n";
-    return 128 + sig;
-  }
-
-  const out::Attributes end = {
-      {"end_time", iso_time_now()},
-      {"wall_time_seconds", sum.wall_seconds},
-      {"write_time_seconds", write_seconds},
-  };
-  const fs::path final_path = writer->finalize(end);
-  std::string xmf;
-  if (engine.layout().index("shape") >= 0) {
-    out::XdmfOptions xo;
-    xo.cell_variables = {"tip_discrepancy", "status", "shape_discrepancy", "tip_angle_discrepancy"};
-    xmf = out::write_xdmf(final_path, xo).xmf.string();
-  }
-  if (!f.quiet) {
-    std::cerr << "done: " << sum.points_done << " points";
-    if (f.resume) std::cerr << " (resumed)";
-    std::cerr << ", failures: " << failures() << ", wall time " << rate << "\n";
-    char wr[160];
-    std::snprintf(wr, sizeof wr, "writer: %.2f s in the writer on the calling thread, %.1f %% of the wall time",
-                  write_seconds, sum.wall_seconds > 0 ? 100 * write_seconds / sum.wall_seconds : 0.0);
-    std::cerr << wr << "\n";
-  }
-  std::cout << "wrote " << final_path.string();
-  if (!xmf.empty()) std::cout << " (ParaView: " << xmf << ")";
-  std::cout << "\n";
-  return kExitOk;
+  return report_run(report, f, resume_cmd);
 }
 
 }  // namespace

@@ -57,7 +57,7 @@ int validate(const std::string& path) {
   }
   std::cout << "grid: " << study.row_count() << " row(s) x " << study.row_length() << " points\n";
   std::cout << "outputs:";
-  for (const grid::OutputVariable& v : engine.layout().variables) std::cout << " " << v.name;
+  for (const grid::Variable& v : engine.layout().variables) std::cout << " " << v.name;
   std::cout << "\n";
   if (study.has_design_axes()) {
     std::cout << "designs: " << engine.design_count() << " distinct robot(s)";

@@ -151,13 +151,5 @@ std::string fmt_vec(const Eigen::Vector3d& v, double scale, int precision) {
   return os.str();
 }
 
-std::string iso_time_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
 
 }  // namespace vcmap::cli

@@ -57,7 +57,5 @@ nlohmann::json summary_json(const SolveSummary& s);
 /// "[0.001234, -0.5, 0.08]" with the given scale (e.g. 1e3 for mm) and precision.
 std::string fmt_vec(const Eigen::Vector3d& v, double scale = 1.0, int precision = 6);
 
-/// The current UTC time as ISO 8601, e.g. "2026-12-14T01:04:41Z" (provenance attributes).
-std::string iso_time_now();
 
 }  // namespace vcmap::cli

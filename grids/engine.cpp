@@ -31,13 +31,10 @@ namespace {
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::size_t type_bytes(ValueType t) {
-  switch (t) {
-    case ValueType::f64: return 8;
-    case ValueType::u8: return 1;
-    case ValueType::i32: return 4;
-  }
-  return 8;
+/// CF flag_values / flag_meanings of a status-like variable.
+void set_flags(Variable* v, std::vector<std::uint8_t> values, std::string meanings) {
+  v->extra_attrs.emplace_back("flag_values", std::move(values));
+  v->extra_attrs.emplace_back("flag_meanings", std::move(meanings));
 }
 
 Eigen::Vector3d& load_ref(Loads& L, LoadKind kind, int ring) {
@@ -105,15 +102,6 @@ std::optional<Backend> parse_backend(std::string_view text) {
   return std::nullopt;
 }
 
-double fill_value(ValueType t) {
-  switch (t) {
-    case ValueType::f64: return kNaN;
-    case ValueType::u8: return 255;
-    case ValueType::i32: return -2147483647;
-  }
-  return kNaN;
-}
-
 std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& counts) {
   std::string s;
   for (int k = 1; k < 4; ++k) {
@@ -123,30 +111,31 @@ std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& 
   return s.empty() ? std::string("none") : s;
 }
 
-int OutputLayout::index(std::string_view name) const {
-  for (std::size_t i = 0; i < variables.size(); ++i)
-    if (variables[i].name == name) return static_cast<int>(i);
-  return -1;
-}
-
-std::size_t OutputLayout::bytes_per_point() const {
-  std::size_t b = 0;
-  for (const OutputVariable& v : variables) b += v.values_per_point * type_bytes(v.type);
-  return b;
-}
-
-OutputLayout output_layout(const Study& s) {
-  OutputLayout L;
+StudySchema output_layout(const Study& s) {
+  StudySchema L;
+  for (const GridAxis& a : s.axes) {
+    Axis ax;
+    ax.name = a.name;
+    ax.values = a.values.front();
+    ax.units = a.params.front().units;
+    ax.long_name = a.params.front().long_name;
+    if (a.zipped()) {
+      ax.long_name += " (zipped with";
+      for (std::size_t m = 1; m < a.params.size(); ++m) ax.long_name += " " + a.params[m].name;
+      ax.long_name += ")";
+    }
+    L.axes.push_back(std::move(ax));
+  }
   const OutputSelection& o = s.outputs;
   const int n = static_cast<int>(s.robot.segments.size());
-  auto dim = [&](const std::string& name) -> const TrailingDimension* {
-    for (const TrailingDimension& d : L.trailing)
+  auto dim = [&](const std::string& name) -> const TrailingDim* {
+    for (const TrailingDim& d : L.trailing)
       if (d.name == name) return &d;
     return nullptr;
   };
   auto need = [&](const std::string& name) {
     if (dim(name)) return;
-    TrailingDimension d;
+    TrailingDim d;
     d.name = name;
     if (name == "xyz") {
       d.labels = {"x", "y", "z"};
@@ -184,14 +173,10 @@ OutputLayout output_layout(const Study& s) {
   };
   auto var = [&](std::string name, ValueType type, std::vector<std::string> trailing,
                  std::string units, std::string long_name) {
-    OutputVariable v;
+    Variable v;
     v.name = std::move(name);
     v.type = type;
-    v.values_per_point = 1;
-    for (const std::string& t : trailing) {
-      need(t);
-      v.values_per_point *= dim(t)->size;
-    }
+    for (const std::string& t : trailing) need(t);
     v.trailing = std::move(trailing);
     v.units = std::move(units);
     v.long_name = std::move(long_name);
@@ -221,9 +206,8 @@ OutputLayout output_layout(const Study& s) {
       }
     const bool orient = s.ik.orientation;
     const std::string frame = s.ik.frame == IkFrame::tip ? "tip" : "end ring n";
-    OutputVariable* st = var("status", ValueType::u8, {}, "", "status of the VC inverse kinematics (reachability)");
-    st->flag_values = {0, 1, 2, 3};
-    st->flag_meanings = flags(StudyKind::ik);
+    Variable* st = var("status", ValueType::u8, {}, "", "status of the VC inverse kinematics (reachability)");
+    set_flags(st, {0, 1, 2, 3}, flags(StudyKind::ik));
     if (o.solver) {
       var("iterations", ValueType::i32, {}, "1", "VC IK iterations (all attempts at the point)");
       var("integrations", ValueType::i32, {}, "1", "ODE integrations of the VC IK (all attempts at the point)");
@@ -248,9 +232,8 @@ OutputLayout output_layout(const Study& s) {
       var("reached_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC IK: reached " + frame + " rotation matrix");
     }
     if (o.cc) {
-      OutputVariable* cs = var("cc_status", ValueType::u8, {}, "", "status of the CC inverse kinematics");
-      cs->flag_values = {0, 1, 2, 3};
-      cs->flag_meanings = flags(StudyKind::ik);
+      Variable* cs = var("cc_status", ValueType::u8, {}, "", "status of the CC inverse kinematics");
+      set_flags(cs, {0, 1, 2, 3}, flags(StudyKind::ik));
       var("cc_position_error", ValueType::f64, {}, "m", "CC IK: distance of the CC " + frame + " from the target");
       if (orient) var("cc_rotation_error", ValueType::f64, {}, "rad", "CC IK: orientation error of the CC pose");
       if (o.actuation) {
@@ -268,9 +251,8 @@ OutputLayout output_layout(const Study& s) {
           "VC tip compliance at the IK actuation, world frame (blocks in m/N, m/(N m), rad/N, rad/(N m))");
       var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
           "VC directional stiffness k_a = 1/C_aa at the IK actuation");
-      OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict at the IK actuation");
-      sv->flag_values = {0, 1};
-      sv->flag_meanings = "unstable stable";
+      Variable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict at the IK actuation");
+      set_flags(sv, {0, 1}, "unstable stable");
       var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
           "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
     }
@@ -285,9 +267,8 @@ OutputLayout output_layout(const Study& s) {
     zipped();
     return L;
   }
-  OutputVariable* st = var("status", ValueType::u8, {}, "", "solver status of the VC forward kinematics");
-  st->flag_values = {0, 1, 2, 3};
-  st->flag_meanings = flags(StudyKind::fk);
+  Variable* st = var("status", ValueType::u8, {}, "", "solver status of the VC forward kinematics");
+  set_flags(st, {0, 1, 2, 3}, flags(StudyKind::fk));
   if (o.solver) {
     var("iterations", ValueType::i32, {}, "1", "solver iterations (all attempts at the point)");
     var("integrations", ValueType::i32, {}, "1", "ODE integrations (all attempts at the point)");
@@ -329,9 +310,8 @@ OutputLayout output_layout(const Study& s) {
         "(blocks in m/N, m/(N m), rad/N, rad/(N m))");
     var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
         "VC directional stiffness k_a = 1/C_aa (inf along a rigid direction)");
-    OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict");
-    sv->flag_values = {0, 1};
-    sv->flag_meanings = "unstable stable";
+    Variable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict");
+    set_flags(sv, {0, 1}, "unstable stable");
     var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
         "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
   }
@@ -345,30 +325,19 @@ OutputLayout output_layout(const Study& s) {
   return L;
 }
 
-std::size_t expected_output_bytes(const Study& study, const OutputLayout& layout) {
+std::size_t expected_output_bytes(const Study& study, const StudySchema& layout) {
   std::size_t b = study.point_count() * layout.bytes_per_point();
   for (const GridAxis& a : study.axes) b += 8 * a.size();
-  for (const TrailingDimension& d : layout.trailing) {
+  for (const TrailingDim& d : layout.trailing) {
     b += 8 * d.coords.size();
     for (const std::string& l : d.labels) b += l.size() + 1;
   }
   return b + study.row_count();  // done mask
 }
 
-void RowResult::reset(const OutputLayout& layout, std::size_t row_length) {
-  columns.resize(layout.variables.size());
+void RowResult::reset(const StudySchema& layout) {
+  assign(layout);
   status_counts.fill(0);
-  for (std::size_t v = 0; v < layout.variables.size(); ++v) {
-    const OutputVariable& var = layout.variables[v];
-    Column& c = columns[v];
-    c.type = var.type;
-    const std::size_t count = row_length * var.values_per_point;
-    switch (var.type) {
-      case ValueType::f64: c.f64.assign(count, kNaN); break;
-      case ValueType::u8: c.u8.assign(count, 255); break;
-      case ValueType::i32: c.i32.assign(count, -2147483647); break;
-    }
-  }
 }
 
 // ---- Engine internals ----------------------------------------------------------------
@@ -467,7 +436,7 @@ Engine::Engine(Study study)
   c.cc_rods = layout_.index("cc_rod_displacement");
   c.cmd_pos_err = layout_.index("cc_command_position_error");
   c.cmd_rot_err = layout_.index("cc_command_rotation_error");
-  for (const OutputVariable& v : layout_.variables) c.vpp.push_back(v.values_per_point);
+  for (const Variable& v : layout_.variables) c.vpp.push_back(layout_.values_per_point(v));
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 1; m < ax.params.size(); ++m) {
@@ -779,7 +748,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   const std::size_t Lrow = study_.row_length();
   const Columns& C = *cols_;
   const IkOptions& opt = study_.ik.options;
-  out->reset(layout_, Lrow);
+  out->reset(layout_);
   out->row = row;
   w.idx.assign(A, 0);
   unravel(row, axes, A - 1, &w.idx);
@@ -953,7 +922,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   const std::size_t Lrow = study_.row_length();
   const Columns& C = *cols_;
   const FkOptions& opt = study_.solver;
-  out->reset(layout_, Lrow);
+  out->reset(layout_);
   out->row = row;
   w.idx.assign(A, 0);
   unravel(row, axes, A - 1, &w.idx);

@@ -34,6 +34,7 @@
 #include "core/fk.hpp"
 #include "core/ik.hpp"
 #include "core/robot.hpp"
+#include "grids/schema.hpp"
 #include "grids/study.hpp"
 
 namespace vcmap::grid {
@@ -44,74 +45,29 @@ const char* to_string(Backend b);
 /// "tbb" or "openmp"; nullopt otherwise.
 std::optional<Backend> parse_backend(std::string_view text);
 
-/// Element type of an output variable.
-enum class ValueType { f64, u8, i32 };
-
-/// Fill value of points that were not computed or did not converge: NaN for f64, 255 for
-/// u8, -2147483647 for i32 (the netCDF default fills).
-double fill_value(ValueType t);
-
-/// A per-point (trailing) dimension of output variables: xyz, body_axis, ring, sample, rod.
-/// Exactly one of labels (string coordinate) or coords (float coordinate) is non-empty.
-struct TrailingDimension {
-  std::string name;
-  std::size_t size = 0;
-  std::vector<std::string> labels;
-  std::vector<double> coords;
-  std::string units;      ///< of coords
-  std::string long_name;
-};
-
-/// One output variable of shape [axes..., trailing...].
-struct OutputVariable {
-  std::string name;
-  ValueType type = ValueType::f64;
-  std::vector<std::string> trailing;  ///< names of TrailingDimensions
-  std::string units;                  ///< UDUNITS ("1" for dimensionless)
-  std::string long_name;
-  std::size_t values_per_point = 1;   ///< product of the trailing sizes
-  std::vector<std::uint8_t> flag_values;  ///< status: CF flag_values
-  std::string flag_meanings;              ///< status: CF flag_meanings
-};
-
-/// The variables a study produces, in storage order.
-struct OutputLayout {
-  std::vector<TrailingDimension> trailing;
-  std::vector<OutputVariable> variables;
-  /// Index of `name` in variables, or -1.
-  int index(std::string_view name) const;
-  /// Bytes of all variables for one grid point.
-  std::size_t bytes_per_point() const;
-};
-
-/// The output variables of `study` (names: status, iterations, integrations, residual,
-/// tip_position, tip_rotation, ring_position, ring_rotation, shape, rod_displacement,
-/// cc_tip_position, cc_tip_rotation, cc_shape, tip_discrepancy, tip_angle_discrepancy,
-/// shape_discrepancy, assumption3_error, and one per zipped parameter after the first).
-OutputLayout output_layout(const Study& study);
+/// The output of `study`: its axes (zipped parameters after the first are named in the
+/// axis long_name), trailing dimensions and variables (names: status, iterations,
+/// integrations, residual, tip_position, tip_rotation, ring_position, ring_rotation,
+/// shape, rod_displacement, cc_tip_position, cc_tip_rotation, cc_shape, tip_discrepancy,
+/// tip_angle_discrepancy, shape_discrepancy, assumption3_error, and one per zipped
+/// parameter after the first), without global attributes.
+StudySchema output_layout(const Study& study);
 
 /// Uncompressed size of a study's output: every variable over every point, the axis and
 /// trailing coordinates and the done mask [bytes].
-std::size_t expected_output_bytes(const Study& study, const OutputLayout& layout);
+std::size_t expected_output_bytes(const Study& study, const StudySchema& layout);
 
-/// The results of one row: a column per layout variable of row_length x values_per_point
-/// values, point-major (point j occupies [j*vpp, (j+1)*vpp)).
-struct RowResult {
-  struct Column {
-    ValueType type = ValueType::f64;
-    std::vector<double> f64;
-    std::vector<std::uint8_t> u8;
-    std::vector<std::int32_t> i32;
-  };
-  std::size_t row = 0;                     ///< flat C-order index over the leading axes
-  std::vector<Column> columns;             ///< in OutputLayout::variables order
+/// The results of one row: a column per layout variable (RowBuffer), plus what the
+/// engine reports about the row.
+struct RowResult : RowBuffer {
+  std::size_t row = 0;                         ///< flat C-order index over the leading axes
   std::array<std::size_t, 4> status_counts{};  ///< points by SolveStatus value
   /// Bytes attached by EngineOptions::encode on the worker (e.g. the row's compressed
   /// chunks, one per column), and its work buffer. Empty without an encoder.
   std::vector<std::vector<unsigned char>> encoded;
   std::vector<unsigned char> encode_scratch;
   /// Sizes the columns for `layout` and fills them with fill values.
-  void reset(const OutputLayout& layout, std::size_t row_length);
+  void reset(const StudySchema& layout);
 };
 
 struct EngineOptions {
@@ -131,6 +87,7 @@ struct Progress {
   std::size_t points_done = 0, points_total = 0;  ///< of this run
   std::array<std::size_t, 4> status_counts{};     ///< points of this run by status
   double elapsed = 0;                             ///< [s] since run() started
+  bool status_known = true;  ///< false when status_counts are not gathered (MPI progress)
 };
 
 struct RunSummary {
@@ -172,7 +129,8 @@ class Engine {
   static constexpr std::size_t kMaxCachedDesigns = 4096;
 
   const Study& study() const { return study_; }
-  const OutputLayout& layout() const { return layout_; }
+  /// The study's output schema (axes, trailing dimensions, variables; no attributes).
+  const StudySchema& layout() const { return layout_; }
 
   /// Distinct robots the design axes give (1 without design axes).
   std::size_t design_count() const { return design_count_; }
@@ -234,7 +192,7 @@ class Engine {
                         Conditions* c) const;
 
   Study study_;
-  OutputLayout layout_;
+  StudySchema layout_;
   Robot base_robot_;
   std::vector<int> design_axes_;  ///< axes with a design parameter, outermost first
   std::size_t design_count_ = 1;

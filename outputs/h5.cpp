@@ -6,48 +6,6 @@
 
 namespace vcmap::out {
 
-const AttrValue* find_attribute(const Attributes& attrs, std::string_view name) {
-  for (const auto& [key, value] : attrs)
-    if (key == name) return &value;
-  return nullptr;
-}
-
-namespace {
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-template <class T>
-std::string join_numbers(const std::vector<T>& values) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i) s += ", ";
-    if constexpr (std::is_floating_point_v<T>)
-      s += number(values[i]);
-    else
-      s += std::to_string(values[i]);
-  }
-  return s + "]";
-}
-}  // namespace
-
-std::string to_string(const AttrValue& value) {
-  return std::visit(
-      [](const auto& v) -> std::string {
-        using T = std::decay_t<decltype(v)>;
-        if constexpr (std::is_same_v<T, std::string>)
-          return v;
-        else if constexpr (std::is_same_v<T, double>)
-          return number(v);
-        else if constexpr (std::is_same_v<T, std::int64_t>)
-          return std::to_string(v);
-        else
-          return join_numbers(v);
-      },
-      value);
-}
-
 namespace h5 {
 
 std::unique_lock<std::recursive_mutex> lock() {

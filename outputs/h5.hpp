@@ -20,6 +20,8 @@
 #include <variant>
 #include <vector>
 
+#include "grids/schema.hpp"
+
 namespace vcmap::out {
 
 /// An HDF5 call failed. what() names the operation, the file and the object, then the
@@ -29,20 +31,12 @@ class H5Error : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Value of an HDF5 attribute as this layer writes and reads it. Strings are fixed-length,
+/// Attribute values (grids/schema.hpp). Strings are written as fixed-length,
 /// null-terminated UTF-8 scalars; scalars use a scalar dataspace; vectors a 1-D one.
-using AttrValue = std::variant<std::string, double, std::int64_t, std::vector<double>,
-                               std::vector<std::uint8_t>, std::vector<std::int32_t>,
-                               std::vector<std::uint32_t>, std::vector<std::int64_t>>;
-
-/// Attributes in the order they are written (creation order is tracked in the file).
-using Attributes = std::vector<std::pair<std::string, AttrValue>>;
-
-/// The attribute `name` of `attrs`, or nullptr.
-const AttrValue* find_attribute(const Attributes& attrs, std::string_view name);
-
-/// A short human-readable rendering: strings as is, numbers with %.17g, vectors as [a, b].
-std::string to_string(const AttrValue& value);
+using grid::AttrValue;
+using grid::Attributes;
+using grid::find_attribute;
+using grid::to_string;
 
 namespace h5 {
 

@@ -8,31 +8,23 @@
 #include <cstddef>
 #include <vector>
 
-#include "outputs/study_writer.hpp"
+#include "grids/schema.hpp"
 
 namespace vcmap::out::detail {
 
 /// The HDF5 memory type of a variable's elements.
-inline hid_t native_type(Variable::Type t) {
+inline hid_t native_type(grid::ValueType t) {
   switch (t) {
-    case Variable::Type::f64: return H5T_NATIVE_DOUBLE;
-    case Variable::Type::u8: return H5T_NATIVE_UINT8;
-    case Variable::Type::u32: return H5T_NATIVE_UINT32;
-    case Variable::Type::i32: return H5T_NATIVE_INT32;
+    case grid::ValueType::f64: return H5T_NATIVE_DOUBLE;
+    case grid::ValueType::u8: return H5T_NATIVE_UINT8;
+    case grid::ValueType::u32: return H5T_NATIVE_UINT32;
+    case grid::ValueType::i32: return H5T_NATIVE_INT32;
   }
   return H5T_NATIVE_DOUBLE;
 }
 
 /// Bytes per element.
-inline std::size_t type_size(Variable::Type t) {
-  switch (t) {
-    case Variable::Type::f64: return 8;
-    case Variable::Type::u8: return 1;
-    case Variable::Type::u32: return 4;
-    case Variable::Type::i32: return 4;
-  }
-  return 8;
-}
+inline std::size_t type_size(grid::ValueType t) { return grid::type_bytes(t); }
 
 /// C-order indices of the flat row index `flat` over the leading dimensions `dims`.
 inline void unravel(std::size_t flat, const std::vector<hsize_t>& dims, hsize_t* out) {

@@ -1,5 +1,6 @@
 #include "outputs/study_writer.hpp"
 #include "outputs/h5_types.hpp"
+#include "outputs/file_lock.hpp"
 
 #include <fcntl.h>
 #include <hdf5_hl.h>
@@ -196,231 +197,7 @@ h5::Dataset open_dataset(hid_t f, const fs::path& file, const std::string& name)
                               h5::where(file.string(), name)));
 }
 
-/// C-order coordinates of flat index `flat` in `dims`.
-/// An exclusive open-file-description lock on the .partial, so that two writers (two
-/// resumes of one study) cannot write it at once. HDF5's own flock()-based locking is
-/// turned off for the writer so that readers (vcmap info, h5py, plots) can look at a
-/// running study as of its last flush; fcntl and flock locks do not interact on Linux.
-class WriterLock {
- public:
-  WriterLock() = default;
-  explicit WriterLock(const fs::path& file) {
-    fd_ = ::open(file.c_str(), O_RDWR | O_CLOEXEC);
-    if (fd_ < 0) throw OutputError("cannot open '" + file.string() + "': " + std::strerror(errno));
-    struct flock fl {};
-    fl.l_type = F_WRLCK;
-    fl.l_whence = SEEK_SET;
-#ifdef F_OFD_SETLK
-    const int cmd = F_OFD_SETLK;
-#else
-    const int cmd = F_SETLK;
-#endif
-    if (::fcntl(fd_, cmd, &fl) != 0) {
-      const int err = errno;
-      ::close(fd_);
-      fd_ = -1;
-      if (err == EAGAIN || err == EACCES)
-        throw OutputError("'" + file.string() + "' is being written by another process; wait for it or stop it");
-      throw OutputError("cannot lock '" + file.string() + "': " + std::strerror(err));
-    }
-  }
-  WriterLock(const WriterLock&) = delete;
-  WriterLock& operator=(const WriterLock&) = delete;
-  WriterLock(WriterLock&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
-  WriterLock& operator=(WriterLock&& o) noexcept {
-    if (this != &o) {
-      release();
-      fd_ = std::exchange(o.fd_, -1);
-    }
-    return *this;
-  }
-  ~WriterLock() { release(); }
-  bool held() const { return fd_ >= 0; }
-  void release() {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
-  }
-
- private:
-  int fd_ = -1;
-};
-
 }  // namespace
-
-// ---------------------------------------------------------------------------------------
-// Schema
-
-std::size_t TrailingDim::length() const {
-  if (!labels.empty()) return labels.size();
-  if (!coords.empty()) return coords.size();
-  return size;
-}
-
-const char* type_name(Variable::Type type) {
-  switch (type) {
-    case Variable::Type::f64: return "f64";
-    case Variable::Type::u8: return "u8";
-    case Variable::Type::u32: return "u32";
-    case Variable::Type::i32: return "i32";
-  }
-  return "?";
-}
-
-double fill_value(Variable::Type type) {
-  switch (type) {
-    case Variable::Type::f64: return std::numeric_limits<double>::quiet_NaN();
-    case Variable::Type::u8: return 255.0;
-    case Variable::Type::u32: return 4294967295.0;
-    case Variable::Type::i32: return -2147483647.0;
-  }
-  return 0.0;
-}
-
-std::size_t StudySchema::row_length() const { return axes.empty() ? 0 : axes.back().values.size(); }
-
-std::size_t StudySchema::row_count() const {
-  std::size_t n = 1;
-  for (std::size_t i = 0; i + 1 < axes.size(); ++i) n *= axes[i].values.size();
-  return n;
-}
-
-std::size_t StudySchema::point_count() const { return row_count() * row_length(); }
-
-std::size_t StudySchema::values_per_point(const Variable& v) const {
-  std::size_t n = 1;
-  for (const auto& t : v.trailing) n *= trailing_dim(t).length();
-  return n;
-}
-
-std::size_t StudySchema::variable_index(std::string_view name) const {
-  for (std::size_t i = 0; i < variables.size(); ++i)
-    if (variables[i].name == name) return i;
-  std::vector<std::string> names;
-  for (const auto& v : variables) names.push_back(v.name);
-  throw OutputError("no variable '" + std::string(name) + "' in the study; variables: " + joined(names));
-}
-
-const TrailingDim& StudySchema::trailing_dim(std::string_view name) const {
-  for (const auto& t : trailing)
-    if (t.name == name) return t;
-  std::vector<std::string> names;
-  for (const auto& t : trailing) names.push_back(t.name);
-  throw OutputError("no trailing dimension '" + std::string(name) + "'; trailing dimensions: " + joined(names));
-}
-
-void StudySchema::validate() const {
-  std::set<std::string> names{kDoneName, kConnectivityName};
-  auto check_name = [&](const std::string& name, const char* what) {
-    if (name.empty()) throw OutputError(std::string(what) + " with an empty name");
-    if (name.find('/') != std::string::npos || name.find('.') == 0)
-      throw OutputError(std::string(what) + " name '" + name + "' must not contain '/' or start with '.'");
-    if (!names.insert(name).second)
-      throw OutputError(std::string(what) + " name '" + name +
-                        "' is already used (axis, trailing dimension, variable, or reserved: done, polyline_connectivity)");
-  };
-  if (axes.empty()) throw OutputError("a study needs at least one axis");
-  for (const auto& a : axes) {
-    check_name(a.name, "axis");
-    if (a.values.empty()) throw OutputError("axis '" + a.name + "' has no values");
-    for (std::size_t i = 0; i < a.values.size(); ++i)
-      if (!std::isfinite(a.values[i]))
-        throw OutputError("axis '" + a.name + "' value " + std::to_string(i) + " is not finite");
-  }
-  for (const auto& t : trailing) {
-    check_name(t.name, "trailing dimension");
-    if (!t.labels.empty() && !t.coords.empty())
-      throw OutputError("trailing dimension '" + t.name + "' has both labels and coords; give one");
-    const std::size_t given = !t.labels.empty() ? t.labels.size() : t.coords.size();
-    if (given && t.size && t.size != given)
-      throw OutputError("trailing dimension '" + t.name + "' has size " + std::to_string(t.size) + " but " +
-                        std::to_string(given) + " labels/coords");
-    if (t.length() == 0) throw OutputError("trailing dimension '" + t.name + "' has length 0");
-    for (double c : t.coords)
-      if (!std::isfinite(c)) throw OutputError("trailing dimension '" + t.name + "' has a non-finite coordinate");
-  }
-  for (const auto& v : variables) {
-    check_name(v.name, "variable");
-    std::set<std::string> used;
-    for (const auto& t : v.trailing) {
-      trailing_dim(t);  // throws if unknown
-      if (!used.insert(t).second)
-        throw OutputError("variable '" + v.name + "' uses dimension '" + t +
-                          "' twice; xarray cannot index repeated dimensions: declare two trailing dims");
-    }
-    for (const auto& [k, value] : v.extra_attrs)
-      if (is_reserved_var_attr(k))
-        throw OutputError("variable '" + v.name + "': attribute '" + k + "' is set by the writer");
-    std::size_t chunk = type_size(v.type) * row_length() * values_per_point(v);
-    if (chunk >= (std::size_t{1} << 32))
-      throw OutputError("variable '" + v.name + "': one row is " + std::to_string(chunk) +
-                        " bytes, over HDF5's 4 GiB chunk limit; make the last axis shorter");
-  }
-  for (const auto& [k, value] : attributes)
-    if (k == kGridAxesAttr) throw OutputError(std::string("global attribute '") + kGridAxesAttr + "' is set by the writer");
-}
-
-// ---------------------------------------------------------------------------------------
-// RowBuffer
-
-RowBuffer::RowBuffer(const StudySchema& schema) {
-  for (const auto& v : schema.variables) {
-    const std::size_t n = schema.row_length() * schema.values_per_point(v);
-    names_.push_back(v.name);
-    switch (v.type) {
-      case Variable::Type::f64: data_.emplace_back(std::vector<double>(n)); break;
-      case Variable::Type::u8: data_.emplace_back(std::vector<std::uint8_t>(n)); break;
-      case Variable::Type::u32: data_.emplace_back(std::vector<std::uint32_t>(n)); break;
-      case Variable::Type::i32: data_.emplace_back(std::vector<std::int32_t>(n)); break;
-    }
-  }
-  reset();
-}
-
-template <class T>
-std::span<T> RowBuffer::get(std::size_t var) {
-  if (var >= data_.size())
-    throw OutputError("RowBuffer: variable index " + std::to_string(var) + " out of range (" +
-                      std::to_string(data_.size()) + " variables)");
-  auto* v = std::get_if<std::vector<T>>(&data_[var]);
-  if (!v) throw OutputError("RowBuffer: variable '" + names_[var] + "' is of another type");
-  return *v;
-}
-
-std::span<double> RowBuffer::f64(std::size_t var) { return get<double>(var); }
-std::span<std::uint8_t> RowBuffer::u8(std::size_t var) { return get<std::uint8_t>(var); }
-std::span<std::uint32_t> RowBuffer::u32(std::size_t var) { return get<std::uint32_t>(var); }
-std::span<std::int32_t> RowBuffer::i32(std::size_t var) { return get<std::int32_t>(var); }
-
-void RowBuffer::reset() {
-  for (auto& d : data_)
-    std::visit(
-        [](auto& v) {
-          using T = typename std::decay_t<decltype(v)>::value_type;
-          if constexpr (std::is_same_v<T, double>)
-            std::fill(v.begin(), v.end(), std::numeric_limits<double>::quiet_NaN());
-          else if constexpr (std::is_same_v<T, std::uint8_t>)
-            std::fill(v.begin(), v.end(), std::uint8_t{255});
-          else if constexpr (std::is_same_v<T, std::uint32_t>)
-            std::fill(v.begin(), v.end(), 4294967295u);
-          else
-            std::fill(v.begin(), v.end(), std::int32_t{-2147483647});
-        },
-        d);
-}
-
-void* RowBuffer::raw(std::size_t var) {
-  if (var >= data_.size())
-    throw OutputError("RowBuffer: variable index " + std::to_string(var) + " out of range");
-  return std::visit([](auto& v) -> void* { return v.data(); }, data_[var]);
-}
-
-std::vector<ConstBuffer> RowBuffer::views() const {
-  std::vector<ConstBuffer> out;
-  out.reserve(data_.size());
-  for (const auto& d : data_)
-    std::visit([&](const auto& v) { out.emplace_back(std::span(v.data(), v.size())); }, d);
-  return out;
-}
 
 // ---------------------------------------------------------------------------------------
 // Writer
@@ -431,7 +208,7 @@ struct StudyWriter::Impl {
   fs::path final_path, partial_path;
   std::string at;  ///< quoted file name for messages
 
-  WriterLock writer_lock;
+  FileLock writer_lock;
   h5::File file;  // declared first: destroyed after the datasets
   std::vector<h5::Dataset> vars;
   std::vector<h5::Dataspace> var_spaces;
@@ -718,7 +495,7 @@ StudyWriter StudyWriter::create(const fs::path& path, const StudySchema& schema,
     throw OutputError("cannot write '" + path.string() + "': directory '" + path.parent_path().string() +
                       "' does not exist");
 
-  if (fs::exists(impl->partial_path)) impl->writer_lock = WriterLock(impl->partial_path);
+  if (fs::exists(impl->partial_path)) impl->writer_lock = FileLock(impl->partial_path);
   impl->create_file();
   return StudyWriter(std::move(impl));
 }
@@ -732,7 +509,7 @@ void StudyWriter::Impl::create_file() {
   file = h5::File(check_id(H5Fcreate(partial_path.c_str(), H5F_ACC_TRUNC, fcpl, h5::file_access(at)),
                            "creating the file", at));
   try {
-    if (!writer_lock.held()) writer_lock = WriterLock(partial_path);
+    if (!writer_lock.held()) writer_lock = FileLock(partial_path);
     create_layout();
     open_datasets();
     done.assign(schema.row_count(), 0);
@@ -835,7 +612,7 @@ StudyWriter StudyWriter::open_for_resume(const fs::path& path, const StudySchema
   if (fs::exists(path) && !options.force)
     throw OutputError("'" + path.string() + "' exists; refusing to resume into it without force");
 
-  WriterLock writer_lock(partial);
+  FileLock writer_lock(partial);
   StudyState state = read_state(partial);
   if (std::string diff = compare_schemas(state.schema, expected); !diff.empty())
     throw ResumeMismatch("cannot resume '" + partial.string() + "': the study changed since the interrupted run (" +

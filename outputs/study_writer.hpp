@@ -29,127 +29,31 @@
 #include <variant>
 #include <vector>
 
+#include "grids/schema.hpp"
 #include "outputs/h5.hpp"
 
 namespace vcmap::out {
 
-/// A bad schema, a refused overwrite, a wrong buffer size: errors of the caller, with the
-/// offending name and value in the message.
-class OutputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+/// The schema vocabulary (grids/schema.hpp), shared with the grid engine.
+using grid::Axis;
+using grid::Column;
+using grid::ConstBuffer;
+using grid::fill_value;
+using grid::OutputError;
+using grid::RowBuffer;
+using grid::StudySchema;
+using grid::TrailingDim;
+using grid::type_name;
+using grid::ValueType;
+using grid::Variable;
+using grid::kConnectivityName;
+using grid::kDoneName;
+using grid::kGridAxesAttr;
 
 /// open_for_resume() found a .partial written for a different study.
 class ResumeMismatch : public OutputError {
  public:
   using OutputError::OutputError;
-};
-
-/// One grid axis: a 1-D float64 dimension-scale dataset named `name`.
-struct Axis {
-  std::string name;            ///< dimension and dataset name, e.g. "delta1"
-  std::vector<double> values;  ///< coordinate values in SI units, finite, non-empty
-  std::string units;           ///< UDUNITS string, e.g. "rad", "N", "m"
-  std::string long_name;       ///< for plot labels, e.g. "bending angle of segment 1"
-};
-
-/// A trailing (per-point) dimension such as xyz, sample or a 6x6 index. Exactly one of:
-///  * labels non-empty: a variable-length UTF-8 string coordinate ("x","y","z"), so that
-///    xarray's .sel(xyz="z") works;
-///  * coords non-empty: a float64 coordinate with units (normalised arc length of `sample`);
-///  * both empty: a netCDF "dimension without variable" of length `size`.
-struct TrailingDim {
-  std::string name;                 ///< dimension name, e.g. "xyz"
-  std::size_t size = 0;             ///< length; may be 0 when labels or coords give it
-  std::vector<std::string> labels;  ///< string coordinate values
-  std::vector<double> coords;       ///< float coordinate values
-  std::string units;                ///< units of coords
-  std::string long_name;            ///< description of the coordinate
-
-  /// The length: size, or the number of labels / coords.
-  std::size_t length() const;
-};
-
-/// One data variable of shape [axes..., trailing...].
-struct Variable {
-  enum class Type { f64, u8, u32, i32 };
-  std::string name;                   ///< dataset name
-  Type type = Type::f64;              ///< stored (and buffer) element type
-  std::vector<std::string> trailing;  ///< names of TrailingDims after the axes, in order
-  std::string units;                  ///< UDUNITS string ("1" for dimensionless); may be empty
-  std::string long_name;              ///< description
-  Attributes extra_attrs;             ///< e.g. flag_values (uint8 vector), flag_meanings
-};
-
-/// The name of a Variable::Type: "f64", "u8", "u32", "i32".
-const char* type_name(Variable::Type type);
-
-/// Fill value of each type: NaN for f64; 255, 4294967295, -2147483647 for u8, u32, i32
-/// (the netCDF default fills of those types).
-double fill_value(Variable::Type type);
-
-/// Everything create() needs to lay out a study.
-struct StudySchema {
-  std::vector<Axis> axes;             ///< grid axes; the last one is the row
-  std::vector<TrailingDim> trailing;  ///< trailing dimensions referenced by variables
-  std::vector<Variable> variables;    ///< data variables ("done" is reserved)
-  Attributes attributes;              ///< global attributes (config_yaml, title, ...)
-
-  std::size_t row_length() const;  ///< size of the last axis
-  std::size_t row_count() const;   ///< product of the sizes of the other axes (1 if none)
-  std::size_t point_count() const; ///< row_count() * row_length()
-  /// prod(trailing dims of `v`): values per grid point.
-  std::size_t values_per_point(const Variable& v) const;
-  /// Index of variable `name` in `variables`; throws OutputError naming what exists.
-  std::size_t variable_index(std::string_view name) const;
-  /// The TrailingDim called `name`; throws OutputError.
-  const TrailingDim& trailing_dim(std::string_view name) const;
-  /// Throws OutputError naming the first problem (empty or duplicate names, non-finite or
-  /// missing axis values, unknown or repeated trailing dims, a label count != size, ...).
-  void validate() const;
-};
-
-/// A read-only view of one variable's values for one row, of the variable's own type.
-struct ConstBuffer {
-  Variable::Type type;
-  const void* data;
-  std::size_t count;  ///< number of elements
-
-  ConstBuffer(std::span<const double> v) : type(Variable::Type::f64), data(v.data()), count(v.size()) {}
-  ConstBuffer(std::span<const std::uint8_t> v) : type(Variable::Type::u8), data(v.data()), count(v.size()) {}
-  ConstBuffer(std::span<const std::uint32_t> v) : type(Variable::Type::u32), data(v.data()), count(v.size()) {}
-  ConstBuffer(std::span<const std::int32_t> v) : type(Variable::Type::i32), data(v.data()), count(v.size()) {}
-};
-
-/// Owning buffers for one row of every variable of a schema, pre-filled with each
-/// variable's fill value, so an engine can fill them point by point and hand them to
-/// StudyWriter::write_row. Point p of variable v occupies
-/// [p * values_per_point(v), (p + 1) * values_per_point(v)).
-class RowBuffer {
- public:
-  explicit RowBuffer(const StudySchema& schema);
-
-  std::size_t variable_count() const { return data_.size(); }
-  /// Typed access by variable index; throws OutputError if the type does not match.
-  std::span<double> f64(std::size_t var);
-  std::span<std::uint8_t> u8(std::size_t var);
-  std::span<std::uint32_t> u32(std::size_t var);
-  std::span<std::int32_t> i32(std::size_t var);
-  /// Sets every value back to its fill value (NaN / integer fill).
-  void reset();
-  /// Views in schema order, for write_row.
-  std::vector<ConstBuffer> views() const;
-  /// Storage of variable `var` in its own element type, for readers filling a row.
-  void* raw(std::size_t var);
-
- private:
-  using Storage = std::variant<std::vector<double>, std::vector<std::uint8_t>,
-                               std::vector<std::uint32_t>, std::vector<std::int32_t>>;
-  template <class T>
-  std::span<T> get(std::size_t var);
-  std::vector<std::string> names_;
-  std::vector<Storage> data_;
 };
 
 /// How a StudyWriter compresses, flushes and treats existing files.
@@ -308,12 +212,5 @@ std::vector<std::string> dataset_names(const std::filesystem::path& file);
 /// The raw bytes of dataset `name` in its stored type (variable-length strings are read
 /// as their concatenated UTF-8 text with NUL separators), for bit-for-bit comparisons.
 std::vector<unsigned char> read_dataset_bytes(const std::filesystem::path& file, const std::string& name);
-
-/// Name of the completion-mask dataset.
-inline constexpr const char* kDoneName = "done";
-/// Global attribute listing the grid axes, space-separated, in order.
-inline constexpr const char* kGridAxesAttr = "grid_axes";
-/// Dataset the XDMF sidecar writer may add (xdmf.hpp); not a study variable.
-inline constexpr const char* kConnectivityName = "polyline_connectivity";
 
 }  // namespace vcmap::out

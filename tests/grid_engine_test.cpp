@@ -153,7 +153,7 @@ axes:
 )"));
   const auto rows = run_rows(e, Backend::tbb, 2);
   const auto rows1 = run_rows(e, Backend::openmp, 1);
-  const OutputLayout& L = e.layout();
+  const StudySchema& L = e.layout();
   const int comp = L.index("compliance"), kd = L.index("directional_stiffness");
   const int stable = L.index("stable"), lk = L.index("lumped_directional_stiffness");
   ASSERT_GE(comp, 0);
@@ -491,7 +491,7 @@ TEST(GridEngine, PullsRowsFromASourceWithBothBackends) {
         [&](const RowResult& r) {
           got.push_back(r.row);
           for (std::size_t c = 0; c < r.columns.size(); ++c) {
-            const RowResult::Column &x = r.columns[c], &y = reference[r.row].columns[c];
+            const Column &x = r.columns[c], &y = reference[r.row].columns[c];
             EXPECT_EQ(x.u8, y.u8);
             EXPECT_EQ(x.i32, y.i32);
             ASSERT_EQ(x.f64.size(), y.f64.size());

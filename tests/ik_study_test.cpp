@@ -35,7 +35,7 @@ Study load(const std::string& text) { return load_study_yaml(text, "ik.yaml"); }
 const double* values(const Engine& e, const RowResult& r, const char* name, std::size_t j) {
   const int v = e.layout().index(name);
   EXPECT_GE(v, 0) << name;
-  return r.columns[v].f64.data() + j * e.layout().variables[v].values_per_point;
+  return r.columns[v].f64.data() + j * e.layout().values_per_point(v);
 }
 std::uint8_t status(const Engine& e, const RowResult& r, const char* name, std::size_t j) {
   return r.columns[e.layout().index(name)].u8[j];
@@ -124,13 +124,14 @@ TEST(IkStudy, ParsesTargetAxesAndIkSection) {
   EXPECT_FALSE(s.ik.base_rotation.has_value());
   EXPECT_NEAR(s.ik.options.max_feed, 0.08, 1e-15);
   EXPECT_TRUE(s.ik.options.refine);
-  const OutputLayout L = output_layout(s);
+  const StudySchema L = output_layout(s);
   for (const char* v : {"status", "theta", "delta", "feed", "base_rotation", "position_error", "rotation_error",
                         "reached_position", "reached_rotation", "rod_displacement", "cc_status", "cc_theta",
                         "cc_feed", "cc_command_position_error", "compliance", "directional_stiffness", "stable"}) {
     EXPECT_GE(L.index(v), 0) << v;
   }
-  EXPECT_EQ(L.variables[L.index("status")].flag_meanings, "converged unreachable max_iterations invalid_input");
+  EXPECT_EQ(std::get<std::string>(*find_attribute(L.variables[L.index("status")].extra_attrs, "flag_meanings")),
+            "converged unreachable max_iterations invalid_input");
   EXPECT_EQ(L.index("tip_position"), -1);  // FK outputs do not appear
 }
 
@@ -272,7 +273,7 @@ TEST(IkStudy, ChainedRowsEqualColdSolves) {
     for (std::size_t j = 0; j < L; ++j) {
       ASSERT_EQ(status(warm, r, "status", j), status(cold, b.at(row), "status", j));
       // Rod displacements, not (theta, delta): delta is arbitrary at theta = 0.
-      const int nr = warm.layout().variables[warm.layout().index("rod_displacement")].values_per_point;
+      const int nr = warm.layout().values_per_point(warm.layout().index("rod_displacement"));
       for (int k = 0; k < nr; ++k) {
         EXPECT_NEAR(values(warm, r, "rod_displacement", j)[k], values(cold, b.at(row), "rod_displacement", j)[k], 1e-9);
       }

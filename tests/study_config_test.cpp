@@ -129,7 +129,7 @@ axes:
   EXPECT_EQ(s.axes[0].size(), 4u);
   EXPECT_EQ(s.point_count(), 4u);
   EXPECT_EQ(s.row_count(), 1u);
-  const OutputLayout layout = output_layout(s);
+  const StudySchema layout = output_layout(s);
   EXPECT_GE(layout.index("theta2"), 0);  // the second zipped parameter is stored per point
 
   const Study one = load("axes: [{param: theta1, values: [30deg]}]");
@@ -176,16 +176,16 @@ axes: [{param: theta1, values: [30deg]}]
   EXPECT_DOUBLE_EQ(s.conditions.actuation.theta[1], 20 * kDeg);
   EXPECT_EQ(s.conditions.loads.ring_force.size(), 2u);
   EXPECT_DOUBLE_EQ(s.conditions.loads.distributed_force.y(), 2e-3 * 9.80665);
-  const OutputLayout L = output_layout(s);
+  const StudySchema L = output_layout(s);
   for (const char* v : {"status", "iterations", "integrations", "residual", "tip_position",
                         "tip_rotation", "ring_position", "ring_rotation", "shape", "cc_shape",
                         "rod_displacement", "cc_tip_position", "cc_tip_rotation", "tip_discrepancy",
                         "tip_angle_discrepancy", "shape_discrepancy", "assumption3_error"}) {
     EXPECT_GE(L.index(v), 0) << v;
   }
-  EXPECT_EQ(L.variables[L.index("shape")].values_per_point, 33u);
-  EXPECT_EQ(L.variables[L.index("rod_displacement")].values_per_point, 8u);
-  EXPECT_EQ(L.variables[L.index("tip_rotation")].values_per_point, 9u);
+  EXPECT_EQ(L.values_per_point(L.index("shape")), 33u);
+  EXPECT_EQ(L.values_per_point(L.index("rod_displacement")), 8u);
+  EXPECT_EQ(L.values_per_point(L.index("tip_rotation")), 9u);
   EXPECT_EQ(load("solver: {continuation: false}\naxes: [{param: feed, values: [0]}]").cold.continuation.size(), 0u);
 }
 
@@ -196,7 +196,7 @@ axes:
   - {param: delta1, values: [0, 1, 2]}
   - {param: theta1, values: [0, 0.1]}
 )");
-  const OutputLayout L = output_layout(s);
+  const StudySchema L = output_layout(s);
   // status 1 + iterations 4 + integrations 4 + residual 8 + tip 24 bytes per point.
   EXPECT_EQ(L.bytes_per_point(), 41u);
   const std::size_t expected = 6 * 41 + 8 * 5 /*axes*/ + 6 /*xyz labels*/ + 3 /*done*/;

@@ -1,0 +1,251 @@
+#include "outputs/study_runner.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <ctime>
+#include <numeric>
+#include <optional>
+#include <span>
+#include <sstream>
+#include <thread>
+
+#include "vcmap/version.hpp"
+#include "core/config.hpp"
+#include "core/units.hpp"
+#include "outputs/xdmf.hpp"
+
+namespace vcmap::out {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string hostname() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+const char* integrator_name(Integrator i) { return i == Integrator::rk4 ? "rk4" : "euler"; }
+
+const char* jacobian_name(JacobianMethod j) {
+  return j == JacobianMethod::automatic            ? "ad"
+         : j == JacobianMethod::forward_difference ? "fd"
+                                                   : "cd";
+}
+
+int resolved_threads(int threads) {
+  return threads > 0 ? threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+/// The serial strategy: this process computes every row and writes it.
+RunReport run_serial(const grid::Study& study, const grid::Engine& engine, const StudySchema& schema,
+                     const fs::path& output, const RunOptions& options, RunObserver& obs, int threads) {
+  const WriterOptions wo = detail::writer_options(options);
+  std::optional<StudyWriter> writer;
+  std::vector<std::size_t> rows;
+  if (options.resume) {
+    writer.emplace(StudyWriter::open_for_resume(output, schema, wo));
+    rows = writer->missing_rows();
+  } else {
+    writer.emplace(StudyWriter::create(output, schema, wo));
+    rows.resize(study.row_count());
+    std::iota(rows.begin(), rows.end(), std::size_t{0});
+  }
+
+  RunStart start;
+  start.study = &study;
+  start.partial = writer->partial_path();
+  start.rows = rows.size();
+  start.resume = options.resume;
+  start.threads = threads;
+  start.backend = options.backend;
+  obs.started(start);
+
+  grid::EngineOptions eo;
+  eo.backend = options.backend;
+  eo.threads = threads;
+  // Workers compress their rows (shuffle + deflate, exactly as HDF5's filters would);
+  // the calling thread only writes the finished chunks.
+  const StudySchema& wschema = writer->schema();
+  const WriterOptions& wopts = writer->options();
+  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
+    thread_local std::vector<ConstBuffer> views;
+    r.views(&views);
+    StudyWriter::encode_row(wschema, wopts, std::span<const ConstBuffer>(views), &r.encoded, &r.encode_scratch);
+  };
+  double write_seconds = 0;  // time the calling thread spends in the writer (I/O only)
+  const grid::RunSummary sum = engine.run(
+      rows, eo,
+      [&](const grid::RowResult& r) {
+        const auto w0 = std::chrono::steady_clock::now();
+        writer->write_encoded_row(r.row, r.encoded);
+        write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+      },
+      [&](const grid::Progress& p) { obs.progress(p); }, options.stop);
+  obs.computed();
+
+  RunReport rep;
+  rep.output = output;
+  rep.partial = writer->partial_path();
+  rep.resumed = options.resume;
+  rep.rows_planned = rows.size();
+  rep.rows_this_run = sum.rows_done;
+  rep.row_count = writer->row_count();
+  rep.points_this_run = sum.points_done;
+  rep.status_counts = sum.status_counts;
+  rep.failures = grid::describe_failures(study.kind, sum.status_counts);
+  rep.wall_seconds = sum.wall_seconds;
+  rep.write_seconds = write_seconds;
+  rep.threads = threads;
+  rep.backend = options.backend;
+  if (sum.interrupted) {
+    writer->close();
+    rep.outcome = RunReport::Outcome::interrupted;
+    rep.rows_done = writer->rows_done();
+    return rep;
+  }
+  const Attributes end = {
+      {"end_time", iso_time_now()},
+      {"wall_time_seconds", sum.wall_seconds},
+      {"write_time_seconds", write_seconds},
+  };
+  rep.rows_done = writer->rows_done();
+  rep.output = writer->finalize(end);
+  rep.xmf = detail::write_sidecar(engine, rep.output);
+  return rep;
+}
+
+}  // namespace
+
+std::string iso_time_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+bool launched_by_mpi() {
+  return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK") || std::getenv("PMI_RANK");
+}
+
+std::string solver_options_yaml(const grid::Study& s) {
+  const FkOptions& o = s.solver;
+  std::ostringstream os;
+  os << "integrator: " << integrator_name(o.integrator) << "\n"
+     << "steps_per_region: " << o.steps_per_region << "\n"
+     << "jacobian: " << jacobian_name(o.jacobian) << "\n"
+     << "jacobian_steps_per_region: " << o.jacobian_steps_per_region << "\n"
+     << "tolerance: " << format_exact(o.tolerance) << "\n"
+     << "max_iterations: " << o.max_iterations << "\n"
+     << "broyden: " << (o.broyden ? "true" : "false") << "\n"
+     << "max_broyden_iterations: " << o.max_broyden_iterations << "\n"
+     << "plain_newton: " << (o.plain_newton ? "true" : "false") << "\n"
+     << "fd_step: " << format_exact(o.fd_step) << "\n"
+     << "continuation: [";
+  for (std::size_t i = 0; i < s.cold.continuation.size(); ++i) {
+    os << (i ? ", " : "") << s.cold.continuation[i];
+  }
+  os << "]\nwarm_start: " << (s.cold.warm_start ? "true" : "false") << "\n";
+  if (s.kind == grid::StudyKind::ik) {
+    const IkOptions& k = s.ik.options;
+    os << "ik:\n"
+       << "  method: " << to_string(k.method) << "\n"
+       << "  integrator: " << integrator_name(k.integrator) << "\n"
+       << "  steps_per_region: " << k.steps_per_region << "\n"
+       << "  position_tolerance: " << format_exact(k.position_tolerance) << "\n"
+       << "  rotation_tolerance: " << format_exact(k.rotation_tolerance) << "\n"
+       << "  max_iterations: " << k.max_iterations << "\n"
+       << "  max_feed: " << (std::isfinite(k.max_feed) ? format_exact(k.max_feed) : std::string(".inf")) << "\n"
+       << "  continuation: " << (k.continuation ? "true" : "false") << "\n"
+       << "  refine: " << (k.refine ? "true" : "false") << "\n"
+       << "  orientation_weight: " << format_exact(k.orientation_weight) << "\n";
+  }
+  return os.str();
+}
+
+Attributes provenance_attributes(const grid::Study& study, const RunOptions& options, int threads) {
+  const std::string start = iso_time_now();
+  const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
+  return {
+      {"title", study.name},
+      {"Conventions", std::string("CF-1.8")},
+      {"source", version},
+      {"history", start + " " + options.command_line},
+      {"comment", study.description.empty() ? std::string("vcmap study") : study.description},
+      {"config_yaml", study.config_text},
+      {"study_source", study.source},
+      {"robot_yaml", emit_robot_yaml(study.robot)},
+      {"robot_source", study.robot_source},
+      {"solver_options", solver_options_yaml(study)},
+      {"vcmap_version", std::string(VCMAP_VERSION)},
+      {"git_revision", std::string(VCMAP_GIT_REVISION)},
+      {"backend", std::string(grid::to_string(options.backend))},
+      {"threads", static_cast<std::int64_t>(threads)},
+      {"host", hostname()},
+      {"start_time", start},
+  };
+}
+
+const std::vector<std::string>& xdmf_cell_variables() {
+  static const std::vector<std::string> names = {"tip_discrepancy", "status", "shape_discrepancy",
+                                                 "tip_angle_discrepancy"};
+  return names;
+}
+
+RunReport run_study(const grid::Study& study, const fs::path& output, const RunOptions& options,
+                    RunObserver* observer) {
+  RunObserver none;
+  RunObserver& obs = observer ? *observer : none;
+  if (options.resume && options.force) throw OutputError("resume and force exclude each other");
+  if (options.deflate_level < 0 || options.deflate_level > 9)
+    throw OutputError("deflate level " + std::to_string(options.deflate_level) + ": expected 0 to 9");
+  if (!(options.flush_interval >= 0))
+    throw OutputError("flush interval " + format_exact(options.flush_interval) + ": expected a number >= 0 [s]");
+  const grid::Engine engine(study);
+  StudySchema schema = engine.layout();
+  const int threads = resolved_threads(options.threads);
+  schema.attributes = provenance_attributes(study, options, threads);
+  if (options.strategy == RunStrategy::mpi)
+    return detail::run_study_mpi(study, engine, std::move(schema), output, options, obs);
+  return run_serial(study, engine, schema, output, options, obs, threads);
+}
+
+#ifndef VCMAP_MPI
+bool mpi_available() { return false; }
+#endif
+
+namespace detail {
+
+#ifndef VCMAP_MPI
+RunReport run_study_mpi(const grid::Study&, const grid::Engine&, StudySchema, const fs::path&, const RunOptions&,
+                        RunObserver&) {
+  throw OutputError("this vcmap was built without MPI (configure with -DVCMAP_MPI=ON)");
+}
+#endif
+
+WriterOptions writer_options(const RunOptions& o) {
+  WriterOptions wo;
+  wo.force = o.force;
+  wo.deflate_level = o.deflate_level;
+  wo.flush_interval = std::chrono::duration<double>(o.flush_interval);
+  wo.resume_must_match = {"config_yaml", "robot_yaml", "solver_options"};
+  return wo;
+}
+
+fs::path write_sidecar(const grid::Engine& engine, const fs::path& final_path) {
+  if (engine.layout().index("shape") < 0) return {};
+  XdmfOptions xo;
+  xo.cell_variables = xdmf_cell_variables();
+  return write_xdmf(final_path, xo).xmf;
+}
+
+}  // namespace detail
+
+}  // namespace vcmap::out
