@@ -208,7 +208,7 @@ int run_fig7(const StiffnessFlags& f) {
                   fmt_k(b.y()).c_str(), fmt_k(b.z()).c_str(), ratio,
                   (p.vc.ok && p.lumped.ok) ? "" : "  (failed)");
     }
-    std::cout << "k in N/m; inf: the straight VCM axis is inextensible (MODEL.md 7)\n";
+    std::cout << "k in N/m; inf: the straight VCM axis is inextensible (docs/model.md section 9)\n";
     if (!f.csv.empty()) std::cout << "wrote " << f.csv << "\n";
   }
   return all_ok ? kExitOk : kExitNotConverged;

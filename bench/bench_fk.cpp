@@ -22,7 +22,7 @@ Conditions bench_conditions(double theta1_deg) {
 }
 
 /// The paper's method: forward Euler, forward-difference Jacobian, plain Newton,
-/// stop at scaled residual 1e-4 (MODEL.md 6).
+/// stop at scaled residual 1e-4 (docs/model.md §7.4).
 FkOptions paper_options(int steps) {
   FkOptions o;
   o.integrator = Integrator::euler;

@@ -51,7 +51,7 @@ double thread_cpu_us() {
   return t.tv_sec * 1e6 + t.tv_nsec * 1e-3;
 }
 
-/// The paper's method (MODEL.md 6): Euler, forward differences, plain Newton, 1e-4 stop.
+/// The paper's method (docs/model.md §7.4): Euler, forward differences, plain Newton, 1e-4 stop.
 IkOptions paper_options(int steps) {
   IkOptions o;
   o.integrator = Integrator::euler;

@@ -1,4 +1,4 @@
-# The paper robot: Table II of the VCM paper (Xu group, IEEE RA-L 2021), MODEL.md section 1.
+# The paper robot: Table II of the VCM paper (Xu group, IEEE RA-L 2021), docs/model.md §3.
 # This file is compiled into vcmap and is the robot every command uses by default
 # (--robot FILE selects another). Loading it gives exactly paper_robot_spec().
 #

@@ -1,4 +1,4 @@
-// The constant-curvature (CC) model of the same robot (MODEL.md 7): each segment a
+// The constant-curvature (CC) model of the same robot (docs/model.md §8): each segment a
 // circular arc (theta_i, delta_i, L_i), stem straight, same base rotation, feed and end
 // effector; no loads, no elasticity.
 #pragma once
@@ -37,7 +37,7 @@ bool solve_cc(const Robot& robot, const Conditions& c, CcSolution* out, std::str
 /// Angle of the rotation R_a^T R_b [rad], robust near 0 and pi.
 double rotation_angle_between(const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb);
 
-/// The CC-vs-VC discrepancy for the same actuation and conditions (MODEL.md 7).
+/// The CC-vs-VC discrepancy for the same actuation and conditions (docs/model.md §8).
 struct Discrepancy {
   double position = 0;  ///< |p_tip,VC - p_tip,CC| [m]
   double angle = 0;     ///< angle between the tip orientations [rad]

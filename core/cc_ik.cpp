@@ -33,7 +33,7 @@ void arc_coefficients(const T& t2, T* sinc, T* cosc) {
 }
 
 /// A circular arc of length L whose end frame is exp(hat([bx, by, 0])) in its start frame
-/// (the bend vector b = theta [-sin delta, cos delta], MODEL.md 5): chord P and rotation.
+/// (the bend vector b = theta [-sin delta, cos delta], docs/model.md §4): chord P and rotation.
 template <class T>
 void arc(const T& bx, const T& by, double L, Vec3<T>* P, Mat3<T>* R) {
   const T t2 = bx * bx + by * by;

@@ -1,4 +1,4 @@
-// Inverse kinematics of the constant-curvature (CC) model (MODEL.md 7), so that the
+// Inverse kinematics of the constant-curvature (CC) model (docs/model.md §8), so that the
 // actuation commanded by the CC and the VC models can be compared for one target, and
 // as the initial guess of the VC IK.
 //

@@ -11,7 +11,7 @@
 namespace vcmap {
 
 /// Actuation of every segment, either in configuration space (theta_i, delta_i), the
-/// CC-equivalent bend angle and direction, or as rod displacements q_a (MODEL.md 5).
+/// CC-equivalent bend angle and direction, or as rod displacements q_a (docs/model.md §4).
 struct Actuation {
   enum class Kind { configuration, rod_displacements };
   Kind kind = Kind::configuration;
@@ -45,7 +45,7 @@ struct Conditions {
 
 /// Conditions resolved against a robot: everything the ODE needs, in SI.
 struct ResolvedConditions {
-  std::vector<Eigen::Vector2d> alpha;   ///< alpha_i of MODEL.md 5 [rad]
+  std::vector<Eigen::Vector2d> alpha;   ///< alpha_i of docs/model.md §4 [rad]
   double feed = 0;                      ///< l [m]
   double base_rotation = 0;             ///< phi [rad]
   std::vector<Eigen::Vector3d> ring_force, ring_moment;  ///< per ring, size n, world
@@ -61,7 +61,7 @@ struct ResolvedConditions {
 bool resolve_conditions(const Robot& robot, const Conditions& c, ResolvedConditions* out,
                         std::string* error);
 
-/// alpha_i = sum_{k<=i} theta_k [-sin delta_k, cos delta_k] (MODEL.md 5).
+/// alpha_i = sum_{k<=i} theta_k [-sin delta_k, cos delta_k] (docs/model.md §4).
 std::vector<Eigen::Vector2d> alpha_from_configuration(const std::vector<double>& theta,
                                                       const std::vector<double>& delta);
 /// Inverse of alpha_from_configuration: theta_i >= 0, delta_i in (-pi, pi].

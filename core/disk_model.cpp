@@ -390,7 +390,7 @@ void initial_guess(const DiskProblem& P, const Layout& lay, const FkSolution* vc
     // phys_end = (L_all (1 + eps) - channel + q): solve for eps.
     double eps = (cum[rod.end_disk] + channel - rod.displacement) / rod.total_length - 1.0;
     if (!vcm) eps = 0;
-    // Better: the VCM's own rod strain (MODEL.md eq. 14), eps = (r x e3) . mu_k; the
+    // Better: the VCM's own rod strain (docs/model.md §5.2, eq. 14), eps = (r x e3) . mu_k; the
     // geometric estimate above is off by more than the strain itself (axially stiff rods).
     if (vcm) {
       std::vector<int> ends;

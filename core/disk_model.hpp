@@ -31,7 +31,7 @@
 //   could slide freely along the rods. The tip disk is held by its rods only, so the
 //   segment is extensible and free to twist (assumption 1 is not applied).
 // * Loads: forces and moments on any disk (the VCM's tip load acts on the tip disk, moved
-//   from the end-effector tip as in MODEL.md 4; ring loads on the end disks), and a
+//   from the end-effector tip as in docs/model.md §6; ring loads on the end disks), and a
 //   distributed force on every rod (make_disk_problem shares the VCM's backbone load f_e
 //   equally among the rods of a single-segment robot). No distributed moments, no stem
 //   (feed must be 0) in this version.

@@ -458,7 +458,7 @@ void levenberg_marquardt(ScaledProblem& prob, const FkOptions& opt, SolveSummary
 }
 
 /// True if the residual at the guess can be shifted from the guess's own residual:
-/// everything that the integration depends on is unchanged (MODEL.md 4-5).
+/// everything that the integration depends on is unchanged (docs/model.md §6).
 bool residual_shift_applies(const Robot& robot, const ResolvedConditions& a,
                             const ResolvedConditions& b) {
   const int n = robot.num_segments();

@@ -1,7 +1,7 @@
-// Forward kinematics: the shooting BVP of MODEL.md section 6.
+// Forward kinematics: the shooting BVP of docs/model.md §7.
 //
 // Unknowns x = [n(0), m(0), mu_1..mu_n] (6 + 2n), residuals
-// r = [r_n, r_m, r_q,1..r_q,n] (MODEL.md 4-5), integrated base to tip.
+// r = [r_n, r_m, r_q,1..r_q,n] (docs/model.md §6), integrated base to tip.
 //
 // Usage (Pinocchio-style model/data split):
 //   const Robot robot(spec);            // immutable, shared by all threads
@@ -91,7 +91,7 @@ struct FkOutputs {
   /// Shape samples at these normalised arc lengths sigma in [0, 1] of the whole robot
   /// (stem, segments and end effector: s = sigma (l + sum L_i + L_ee)).
   std::vector<double> shape_samples;
-  bool assumption3 = false;  ///< evaluate the assumption-3 error (MODEL.md 7)
+  bool assumption3 = false;  ///< evaluate the assumption-3 error (docs/model.md §5.5)
 };
 
 /// Starting point for a solve: unknowns and optionally their Jacobian (warm start).
@@ -101,7 +101,7 @@ struct FkGuess {
   /// Optional: the residual at x (SI) for the conditions `solved_for`, and the tip
   /// rotation there. When the new conditions differ from those only in actuation and in
   /// tip or ring-n loads, the residual at x is then known without integrating (the state
-  /// along s does not depend on them, MODEL.md 4-5), which saves one integration.
+  /// along s does not depend on them, docs/model.md §6), which saves one integration.
   Eigen::VectorXd residual;
   std::optional<ResolvedConditions> solved_for;
   Eigen::Matrix3d tip_rotation = Eigen::Matrix3d::Identity();

@@ -133,7 +133,7 @@ inline void step_h(Integrator method, const RegionParams<T>& P, const H& h, Stat
   axpy_h(y, h / 6.0, s->k4);
 }
 
-// ---- Tip-to-base shooting (MODEL.md 6) ------------------------------------------------
+// ---- Tip-to-base shooting (docs/model.md §7.2) -----------------------------------------
 
 template <class T>
 struct BackScratch {
@@ -160,7 +160,7 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
   y.p = p_n.cast<T>();
   y.R = R_n.cast<T>();
   y.U.setZero();
-  // The distal side of ring n is empty (MODEL.md 4): n-(lambda_n) = F_n and
+  // The distal side of ring n is empty (docs/model.md §6): n-(lambda_n) = F_n and
   // m-(lambda_n) = M_n - R sum_j r_nj x f_nj, with the end-effector load moved to ring n.
   const Eigen::Vector3d lever = R_n.col(2) * robot.end_effector_length();
   y.n = (rc.ring_force[n - 1] + rc.tip_force).template cast<T>();
@@ -798,7 +798,7 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
 /// piecewise circular (stem curvature B_1 / B_0 times segment 1's), so its IK is the
 /// chord problem of cc_ik.hpp, and mu follows from the curvatures u_i: in region i the
 /// rods' moment balances the bending moment, b_i = sum_{k>=i} EA_k W_k mu_k = -B_i u_i
-/// (MODEL.md 2-4). Known loads are compensated to first order: the rods' moment in region
+/// (docs/model.md §5.3). Known loads are compensated to first order: the rods' moment in region
 /// i also takes the mean (over the region, on the arcs) of the loads' moment about the
 /// axis, [R^T M_load(s)]_xy, so that the arcs stay arcs on average.
 bool cold_guess(const Robot& robot, const ResolvedConditions& rc, const Eigen::Vector3d& p_n,
@@ -967,7 +967,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     if (!o.plain_newton && o.broyden && guess->jacobian.rows() == 5 && guess->jacobian.cols() == 5 &&
         guess->jacobian.allFinite()) {
       run->J = guess->jacobian;
-      // Same orientation, loads and scheme: p(0) moves with the target (MODEL.md 2: the
+      // Same orientation, loads and scheme: p(0) moves with the target (docs/model.md §5.1: the
       // equations do not depend on p), so the residual is known without integrating.
       const bool known = guess->residual.size() == 5 && guess->solved_loads &&
                          guess->solved_R == R_n && same_loads(*guess->solved_loads, rc) &&

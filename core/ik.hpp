@@ -1,4 +1,4 @@
-// Inverse kinematics of the VCM (MODEL.md section 6) and the paper's path-following test.
+// Inverse kinematics of the VCM (docs/model.md §7) and the paper's path-following test.
 //
 // Two solvers share one interface:
 //
@@ -135,7 +135,7 @@ struct IkOptions {
   bool continuation = true;
   /// Polish a tip_to_base solution on the forward (FK) model (see the file comment).
   bool refine = false;
-  /// Upper bound on a free feed [m]. The model has none (MODEL.md 1), and with an
+  /// Upper bound on a free feed [m]. The model has none (docs/model.md §3), and with an
   /// unbounded stem many far targets are reachable by bending a long stem; the paper's
   /// robot fed 0 to 80 mm. A feed at the bound with the target missed is unreachable.
   double max_feed = std::numeric_limits<double>::infinity();
@@ -194,7 +194,7 @@ struct IkGuess {
 /// Result of solve_ik. The actuation is that of the closest pose found when not ok().
 struct IkSolution {
   IkSummary summary;
-  std::vector<Eigen::Vector2d> alpha;       ///< alpha_i of MODEL.md 5 [rad]
+  std::vector<Eigen::Vector2d> alpha;       ///< alpha_i of docs/model.md §4 [rad]
   std::vector<double> theta, delta;         ///< the same as (theta_i, delta_i) [rad]
   std::vector<Eigen::VectorXd> rod_displacements;  ///< q_a,i = Q_i alpha_i per rod [m], < 0 pulled
   double feed = 0;                          ///< stem feed l [m]

@@ -29,7 +29,7 @@ Mat3<T> rot_z_t(const T& phi) {
 
 /// Two circular arcs (segments 1 and 2) and a stem arc whose curvature is
 /// `stem_coupling` times segment 1's (0: straight stem, the CC model; B_1 / B_0: the
-/// unloaded VCM with evenly spaced rods, whose regions are arcs, MODEL.md 2-4) that put
+/// unloaded VCM with evenly spaced rods, whose regions are arcs, docs/model.md §5.3) that put
 /// ring 2 at (p2, R2). Body-frame bend vectors beta_i = theta_i [-sin delta_i, cos delta_i];
 /// the stem's is stem_coupling (feed / L_1) beta1.
 struct TwoArcSolution {

@@ -491,7 +491,7 @@ std::vector<Fig7Point> run_fig7_study(const Fig7Study& study) {
     Workspace ws(robot);
     StiffnessWorkspace sws(robot);
     const SegmentConstants& k = robot.segment(0);
-    // c = EA rho^2 / (2 EI L_all) for evenly spaced rods (MODEL.md 9).
+    // c = EA rho^2 / (2 EI L_all) for evenly spaced rods (docs/model.md §13).
     const double c = k.EA * study.pitch_radius * study.pitch_radius /
                      (2.0 * k.EI * robot.spec().segments[0].rod_total_length);
     std::optional<FkGuess> guess;

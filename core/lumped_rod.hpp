@@ -131,7 +131,7 @@ LumpedComparison compare_with_lumped_rod(const Robot& robot, const FkSolution& v
 struct Fig7Study {
   std::vector<double> lengths = {20e-3, 30e-3, 40e-3, 50e-3, 60e-3};  ///< L [m]
   /// Tip bend angle of the VCM segment (its actual, loaded-free angle) [rad]; the
-  /// actuation is theta_cmd = theta (1 + cL) / (cL) (MODEL.md 9).
+  /// actuation is theta_cmd = theta (1 + cL) / (cL) (docs/model.md §10, §13).
   std::vector<double> bend_angles = {0.0,
                                      1 * std::numbers::pi / 12,
                                      2 * std::numbers::pi / 12,

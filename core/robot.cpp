@@ -84,7 +84,7 @@ Robot::Robot(RobotSpec spec, const std::string& where) : spec_(std::move(spec)) 
       require_positive(r.pitch_radius, where, rk + ".pitch_radius", "m");
       const Eigen::Vector2d rxy(r.pitch_radius * std::cos(r.angle),
                                 r.pitch_radius * std::sin(r.angle));
-      const Eigen::Vector2d w(rxy.y(), -rxy.x());  // (r x e3)_xy, MODEL.md eq. 14
+      const Eigen::Vector2d w(rxy.y(), -rxy.x());  // (r x e3)_xy, docs/model.md §5.2 (eq. 14)
       c.Q.row(j) = w.transpose();
       c.W += w * w.transpose();
       c.r_sum += rxy;
@@ -128,7 +128,7 @@ Robot::Robot(RobotSpec spec, const std::string& where) : spec_(std::move(spec)) 
       balanced_ = false;
       warnings_.push_back(where + ": " + key +
                           ".rods do not sum to zero (unevenly spaced); eq. (20) of the VCM is "
-                          "then approximate and the model's accuracy is unverified (MODEL.md 3)");
+                          "then approximate and the model's accuracy is unverified (docs/model.md section 5.4)");
     }
     total_rods_ += m;
   }
@@ -143,7 +143,7 @@ Robot::Robot(RobotSpec spec, const std::string& where) : spec_(std::move(spec)) 
     flexible_length_ += r.length;
   }
   region_[0] = region_[1];
-  region_[0].bending += spec_.stem.bending_stiffness;  // (N_0 K_B + K_C), MODEL.md 8.3
+  region_[0].bending += spec_.stem.bending_stiffness;  // (N_0 K_B + K_C), docs/model.md §12 item 3
   region_[0].length = 0;
 }
 

@@ -1,4 +1,4 @@
-// The robot description of MODEL.md section 1: an immutable, validated model that all
+// The robot description of docs/model.md §3: an immutable, validated model that all
 // threads share (Pinocchio's Model). Per-solve buffers live in a Workspace (fk.hpp).
 #pragma once
 
@@ -42,7 +42,7 @@ struct SegmentSpec {
   std::vector<RodSpec> rods;    ///< m_i >= 3 rods, distinct positions
 };
 
-/// Flexible base stem through which every rod passes (MODEL.md section 1, eq. 31 corrected).
+/// Flexible base stem through which every rod passes (docs/model.md §3; eq. 31 as corrected in §12).
 struct StemSpec {
   double bending_stiffness = 0.0;  ///< K_C,xy [N m^2]; 0 means no stiffening tube
   double default_feed = 0.0;       ///< fed-out stem length l used when a solve gives none [m]
@@ -98,7 +98,7 @@ class Robot {
   double end_effector_length() const { return spec_.end_effector_length; }
   /// Bending stiffness of all rods together, N_1 EI [N m^2]; used for residual scaling.
   double total_bending() const { return region_[1].bending; }
-  /// True when every segment's rods sum to zero (eq. 20 is then exact, MODEL.md 3).
+  /// True when every segment's rods sum to zero (eq. 20 is then exact, docs/model.md §5.4).
   bool rods_balanced() const { return balanced_; }
   /// Human-readable warnings found during validation (e.g. unbalanced rods).
   const std::vector<std::string>& warnings() const { return warnings_; }
@@ -115,7 +115,7 @@ class Robot {
   std::vector<std::string> warnings_;
 };
 
-/// The paper robot of Table II (MODEL.md section 1), built in code (no file needed).
+/// The paper robot of Table II (docs/model.md §3), built in code (no file needed).
 RobotSpec paper_robot_spec();
 
 }  // namespace vcmap

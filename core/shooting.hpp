@@ -59,7 +59,7 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
     }
     if (i == 0) continue;  // stem joins segment 1 without a ring
     const int seg = i - 1;
-    // Rod-length condition r_q,i = U(lambda_i) - alpha_i - L_all,i mu_i  (MODEL.md 5)
+    // Rod-length condition r_q,i = U(lambda_i) - alpha_i - L_all,i mu_i  (docs/model.md §6)
     const double Lall = robot.spec().segments[seg].rod_total_length;
     const Vec2<T> rq = y.U - rc.alpha[seg].template cast<T>() - mu[seg] * Lall;
     res[6 + 2 * seg] = rq.x();
@@ -77,7 +77,7 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
     Vec3<T> F = rc.ring_force[seg].template cast<T>();
     Vec3<T> M = rc.ring_moment[seg].template cast<T>();
     if (i == n) {
-      // End-effector tip load acts on ring n (MODEL.md 4).
+      // End-effector tip load acts on ring n (docs/model.md §6).
       const Vec3<T> lever = y.R.col(2) * robot.end_effector_length();
       F += rc.tip_force.template cast<T>();
       M += lever.cross(rc.tip_force.template cast<T>()) + rc.tip_moment.template cast<T>();

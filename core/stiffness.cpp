@@ -295,7 +295,7 @@ bool vcm_compliance(const Robot& robot, StiffnessWorkspace& ws, const ResolvedCo
   im.Js = ws.rscale.cwiseInverse().asDiagonal() * ws.J * ws.xscale.asDiagonal();
   im.lu.compute(im.Js);
   const int det_sign = sign_of(im.lu.determinant());
-  // J_w (SI) of MODEL.md 4 at fixed x, then scaled by 1/rscale.
+  // J_w (SI) of docs/model.md §9 at fixed x, then scaled by 1/rscale.
   const Eigen::Vector3d lever = ws.tip.R.col(2) * robot.end_effector_length();
   im.Jws.setZero();
   im.Jws.block<3, 3>(0, 0) = -Eigen::Matrix3d::Identity();

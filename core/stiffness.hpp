@@ -1,8 +1,8 @@
 // Tip compliance, stiffness and elastic stability of a converged VCM equilibrium
-// (MODEL.md section 7; the paper's Fig. 7).
+// (docs/model.md §9; the paper's Fig. 7).
 //
 // With the actuation, feed and base rotation held fixed, the FK residual r(x, w) = 0
-// (MODEL.md 4-6) defines the unknowns x = [n(0), m(0), mu_1..mu_n] as a function of the
+// (docs/model.md §6-§7) defines the unknowns x = [n(0), m(0), mu_1..mu_n] as a function of the
 // end-effector tip load w = [F; M] (world frame). By the implicit function theorem
 //
 //     dx/dw = -J_x^{-1} J_w,      C = d[p_tip; theta_tip]/dw = (d tip/dx) dx/dw,
@@ -11,7 +11,7 @@
 // at the solve's own step count, not the solver's coarse or Broyden one), d tip/dx comes
 // from the same dual integration, and J_w is analytic: the tip load enters only the tip
 // residuals, r_n = n- - F_n, r_m = m- - M_n + R sum r x f with F_n += F, M_n += lever x F + M,
-// lever = R_n e3 L_ee (MODEL.md 4). At fixed x the lever is fixed, so
+// lever = R_n e3 L_ee (docs/model.md §6). At fixed x the lever is fixed, so
 //
 //     dr_n/dF = -I,  dr_m/dF = -hat(lever),  dr_m/dM = -I,  dr_q/dw = 0.
 //

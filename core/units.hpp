@@ -1,5 +1,5 @@
 // Physical quantities as text: the unit parser used by the CLI flags and every config
-// file. Inside the code everything is SI (MODEL.md: m, N, N m, Pa, rad); a value
+// file. Inside the code everything is SI (docs/model.md §1: m, N, N m, Pa, rad); a value
 // written without a unit suffix is taken as SI, a suffix converts it to SI.
 //
 //   parse_quantity("43mm", Dimension::length, "--length")   -> 0.043   [m]

@@ -1,5 +1,5 @@
 // The VCM kernel: state, right-hand side, ring conditions and fixed-step integration
-// (MODEL.md sections 2-4). Templated on the scalar so that the same code runs with
+// (docs/model.md §5-§6). Templated on the scalar so that the same code runs with
 // double and with Dual<N> (dual.hpp) for exact sensitivities of the discrete scheme.
 #pragma once
 
@@ -19,7 +19,7 @@ template <class T> using Mat3 = Eigen::Matrix<T, 3, 3>;
 /// Integration scheme for the fixed-step ODE solve.
 enum class Integrator { rk4, euler };
 
-/// State along the arc length s (MODEL.md 2): p, R in world; n, m internal force and
+/// State along the arc length s (docs/model.md §5.1): p, R in world; n, m internal force and
 /// moment in world (m excludes the rod forces' moment about the axis); U accumulated
 /// body curvature (drives the rod length condition).
 template <class T>
@@ -62,7 +62,7 @@ inline Vec3<T> rod_moment_body(const RegionParams<T>& P, const Vec3<T>& v) {
   return Vec3<T>(P.b_xy.x(), P.b_xy.y(), P.g_rsum.x() * v.y() - P.g_rsum.y() * v.x());
 }
 
-/// dy/ds of MODEL.md 2-3 in region P.
+/// dy/ds of docs/model.md §5 in region P.
 template <class T>
 inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
   Vec3<T> v, u;

@@ -1,6 +1,6 @@
 // Assumption map of the VCM against the discrete-disk model (issue 8): the discrepancy
 // versus bend angle, disk count (spacing) and a tip-load magnitude, computed in parallel
-// and written as a CF/netCDF-4-compatible HDF5 file (shared/HDF5-LAYOUT.md).
+// and written as a CF/netCDF-4-compatible HDF5 file (docs/hdf5-layout.md §10).
 //
 // The map config (YAML) is documented in configs/disks/assumption_map.yaml; errors name
 // FILE:LINE, the key, the value and what was expected (core/config.hpp reader).

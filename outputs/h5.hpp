@@ -1,6 +1,6 @@
 // A thin RAII layer over the HDF5 C API: move-only handles that close themselves, checks
 // that turn HDF5 failures into exceptions carrying the HDF5 error stack and the file /
-// object name, and attribute helpers following shared/HDF5-LAYOUT.md (items 7, 8, 9).
+// object name, and attribute helpers following docs/hdf5-layout.md §4-§6.
 //
 // HDF5's automatic error printing is switched off for every thread that goes through
 // this layer: library code never prints. Every public entry point of vcmap::out takes

@@ -29,7 +29,7 @@ using detail::native_type;
 using detail::type_size;
 using detail::unravel;
 
-/// NAME of a netCDF "dimension without variable" scale, HDF5-LAYOUT.md item 4.
+/// NAME of a netCDF "dimension without variable" scale, docs/hdf5-layout.md §3.
 constexpr const char* kNetcdfDimOnly = "This is a netCDF dimension but not a netCDF variable.";
 
 std::string dim_only_name(std::size_t n) {
@@ -98,7 +98,7 @@ std::string joined(const std::vector<std::string>& names) {
   return s.empty() ? std::string("(none)") : s;
 }
 
-/// Property list of a dataset: attribute creation order tracked and indexed (item 1).
+/// Property list of a dataset: attribute creation order tracked and indexed (docs/hdf5-layout.md §2).
 h5::PropList dataset_plist(std::string_view where) {
   h5::PropList dcpl = h5::make_plist(H5P_DATASET_CREATE, where);
   check(H5Pset_attr_creation_order(dcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
@@ -461,13 +461,13 @@ struct StudyWriter::Impl {
 
 void StudyWriter::Impl::create_layout() {
   const std::size_t n_axes = schema.axes.size();
-  // Global attributes first, in the order given (items 10, 8).
+  // Global attributes first, in the order given (docs/hdf5-layout.md §6).
   for (const auto& [name, value] : schema.attributes) h5::write_attribute(file, name, value, at);
   std::string axes_attr;
   for (const auto& a : schema.axes) axes_attr += (axes_attr.empty() ? "" : " ") + a.name;
   h5::write_attribute(file, kGridAxesAttr, axes_attr, at);
 
-  // Axes: 1-D float64 dimension scales with units and long_name (item 3).
+  // Axes: 1-D float64 dimension scales with units and long_name (docs/hdf5-layout.md §3).
   std::vector<h5::Dataset> scales;
   std::vector<std::string> scale_names;
   for (const auto& a : schema.axes) {
@@ -483,7 +483,7 @@ void StudyWriter::Impl::create_layout() {
     scales.push_back(std::move(ds));
     scale_names.push_back(a.name);
   }
-  // Trailing dimensions (item 4).
+  // Trailing dimensions (docs/hdf5-layout.md §3).
   for (const auto& t : schema.trailing) {
     const std::string w = h5::where(partial_path.string(), t.name);
     h5::PropList dcpl = dataset_plist(w);
@@ -520,7 +520,7 @@ void StudyWriter::Impl::create_layout() {
     throw OutputError("no dimension '" + name + "'");
   };
 
-  // Variables: chunked one row per chunk, shuffle + deflate, NaN / integer fill (6, 7).
+  // Variables: chunked one row per chunk, shuffle + deflate, NaN / integer fill (docs/hdf5-layout.md §7, §4).
   for (std::size_t vi = 0; vi < schema.variables.size(); ++vi) {
     const Variable& v = schema.variables[vi];
     const std::string w = var_at(vi);
@@ -549,7 +549,7 @@ void StudyWriter::Impl::create_layout() {
     write_string_attr(ds, "units", v.units, w);
     h5::write_scalar_attribute(ds, "_FillValue", native_type(v.type), fill, w);
     for (const auto& [k, value] : v.extra_attrs) h5::write_attribute(ds, k, value, w);
-    // Every dimension gets its scale (item 5).
+    // Every dimension gets its scale (docs/hdf5-layout.md §3).
     for (std::size_t i = 0; i < n_axes; ++i)
       check(H5DSattach_scale(ds, scales[i], static_cast<unsigned>(i)), "attaching a dimension scale", w);
     for (std::size_t j = 0; j < v.trailing.size(); ++j)
@@ -557,7 +557,7 @@ void StudyWriter::Impl::create_layout() {
             "attaching a dimension scale", w);
   }
 
-  // The done mask over the leading axes, uint8 with CF flags (items 9, 11).
+  // The done mask over the leading axes, uint8 with CF flags (docs/hdf5-layout.md §5, §8).
   {
     const std::string w = h5::where(partial_path.string(), kDoneName);
     std::vector<hsize_t> dims;

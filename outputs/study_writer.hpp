@@ -1,4 +1,4 @@
-// The study writer: one HDF5 file per study, laid out as shared/HDF5-LAYOUT.md says so
+// The study writer: one HDF5 file per study, laid out as docs/hdf5-layout.md says so
 // that xarray (netcdf4 and h5netcdf engines), ncdump, h5py, MATLAB and ParaView (through
 // the XDMF sidecar of xdmf.hpp) open it labelled.
 //

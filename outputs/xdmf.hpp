@@ -2,7 +2,7 @@
 // polylines: one Uniform grid, Polyline topology with one element per grid point and K
 // nodes per element (explicit int32 connectivity), XYZ geometry read straight from the
 // shapes dataset with its stored dimensions, and per-shape cell attributes (scalar or
-// xyz-vector variables, and the axis values of each point). See shared/HDF5-LAYOUT.md.
+// xyz-vector variables, and the axis values of each point). See docs/hdf5-layout.md §11.
 #pragma once
 
 #include <cstddef>

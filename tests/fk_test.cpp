@@ -1,4 +1,4 @@
-// Physics checks of the VCM forward kinematics (MODEL.md section 9).
+// Physics checks of the VCM forward kinematics (docs/model.md §13).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -72,7 +72,7 @@ TEST(FkStraight, ZeroActuationGivesStraightRobot) {
   EXPECT_LT(sol.n0.norm() + sol.m0.norm(), 1e-15);
 }
 
-/// MODEL.md 9: theta_VC = theta_CC cL / (1 + cL), c = EA rho^2 / (2 EI L_all).
+/// docs/model.md §13: theta_VC = theta_CC cL / (1 + cL), c = EA rho^2 / (2 EI L_all).
 class ClosedForm : public ::testing::TestWithParam<int> {};
 
 TEST_P(ClosedForm, SingleSegmentArcMatchesClosedForm) {
@@ -354,7 +354,7 @@ TEST(FkOutputs, ShapeSamplesEndAtTipAndAssumptionThreeIsSmall) {
   // Consecutive samples are at most the arc length apart (the axis is inextensible).
   const double ds = total_length(robot, 40e-3) / 50;
   for (int k = 1; k <= 50; ++k) EXPECT_LE((s.shape[k] - s.shape[k - 1]).norm(), ds * (1 + 1e-6));
-  // Evenly spaced rods: first-order terms cancel, the error is O((|u| rho)^2) (MODEL.md 7).
+  // Evenly spaced rods: first-order terms cancel, the error is O((|u| rho)^2) (docs/model.md §5.5).
   EXPECT_GT(s.assumption3_error, 0);
   EXPECT_LT(s.assumption3_error, 1e-3);
   // Rings coincide with the shape at their arc lengths.

@@ -379,7 +379,7 @@ conditions: {theta: [0, 20deg]}
   const auto& st = rows.at(4).columns[0].u8;
   EXPECT_EQ(st[0], 3);
   EXPECT_EQ(rows.at(3).columns[0].u8[1], 0);
-  // Longer rods relax the bend (MODEL.md 9, theta_VC = theta_CC cL/(1 + cL)): tips differ.
+  // Longer rods relax the bend (docs/model.md §13, theta_VC = theta_CC cL/(1 + cL)): tips differ.
   const int tip = e.layout().index("tip_position");
   EXPECT_GT(std::abs(rows.at(2).columns[tip].f64[3] - rows.at(3).columns[tip].f64[3]), 1e-4);
 }

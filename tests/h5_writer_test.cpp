@@ -1,5 +1,5 @@
 // The study writer: layout, round trip in C++, and what h5py, xarray (netcdf4 and
-// h5netcdf engines) and ncdump make of the file (shared/HDF5-LAYOUT.md).
+// h5netcdf engines) and ncdump make of the file (docs/hdf5-layout.md).
 #include <cstring>
 #include <thread>
 

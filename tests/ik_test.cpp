@@ -337,7 +337,7 @@ TEST(IkRoundTrip, IkOfFkIsTheActuation) {
     EXPECT_NEAR(s.feed, k.feed, 1e-10);
     EXPECT_LT(angle_diff(s.base_rotation, k.phi), 1e-8);
     for (int i = 0; i < 2; ++i) EXPECT_LT((s.mu[i] - ref.mu[i]).norm(), 1e-7);
-    // Rod displacements are q = Q alpha (MODEL.md 5).
+    // Rod displacements are q = Q alpha (docs/model.md §4).
     EXPECT_LT((s.rod_displacements[0] - robot.segment(0).Q * rc.alpha[0]).norm(), 1e-10);
   }
 }
@@ -572,7 +572,7 @@ TEST(IkPath, RepeatedSolvesAreBitwiseEqual) {
 // ---- The models' actuation for one target ------------------------------------------------
 
 TEST(IkVsCc, ElasticityNeedsMoreBendThanCcForTheSamePose) {
-  // MODEL.md 9: rod elongation takes away part of the commanded bend, so the VCM must
+  // docs/model.md §13: rod elongation takes away part of the commanded bend, so the VCM must
   // command more than the CC model for an unloaded target; both reach it.
   const Robot robot(paper_robot_spec());
   IkWorkspace ws(robot);

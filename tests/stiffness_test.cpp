@@ -1,4 +1,4 @@
-// Tip compliance, stiffness and stability of the VCM (MODEL.md 7, issue 4).
+// Tip compliance, stiffness and stability of the VCM (docs/model.md §9, issue 4).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -196,7 +196,7 @@ TEST(VcmCompliance, StiffnessIsTheInverseAndDirectionalIsTheDiagonal) {
 /// theta(0) = 0 and, from the tip moment condition m(L) = -EA W mu with the rod-length
 /// condition theta(L) = U(L) = L_all mu, the Robin condition theta'(L) = -c_w theta(L),
 /// c_w = EA w / (B L_all) with w an eigenvalue of W (w = 2 rho^2 for 4 even rods, so
-/// c_w = c of MODEL.md 9). Nontrivial theta = sin(k s) needs z cos z + c_w L sin z = 0,
+/// c_w = c of docs/model.md §13). Nontrivial theta = sin(k s) needs z cos z + c_w L sin z = 0,
 /// z = kL in (pi/2, pi): the rods raise the cantilever's pi/2 (lumped rod) towards pi.
 double vcm_critical_load(const Robot& robot, double w) {
   const SegmentConstants& k = robot.segment(0);

@@ -12,7 +12,7 @@
 #   vcmap run configs/studies/fig7_stiffness.yaml
 #
 # The row is theta1, the commanded (CC-equivalent) bend angle; the segment's actual tip
-# angle is theta1 cL / (1 + cL), c = EA rho^2 / (2 EI L_all) (MODEL.md 9), about 0.61 x
+# angle is theta1 cL / (1 + cL), c = EA rho^2 / (2 EI L_all) (docs/model.md §13), about 0.61 x
 # at 20 mm and 0.82 x at 60 mm.
 #
 # Per point also the lumped-rod comparison (the paper's Fig. 7 a.2, `lumped: true`): a
