@@ -40,18 +40,6 @@ std::size_t type_bytes(ValueType t) {
   return 8;
 }
 
-Eigen::Vector3d& load_ref(Loads& L, LoadKind kind, int ring) {
-  switch (kind) {
-    case LoadKind::tip_force: return L.tip_force;
-    case LoadKind::tip_moment: return L.tip_moment;
-    case LoadKind::ring_force: return L.ring_force[ring];
-    case LoadKind::ring_moment: return L.ring_moment[ring];
-    case LoadKind::distributed_force: return L.distributed_force;
-    case LoadKind::distributed_moment: return L.distributed_moment;
-  }
-  return L.tip_force;
-}
-
 /// The conditions ramped by lambda in [0, 1] from the straight, unloaded state.
 ResolvedConditions ramped(const ResolvedConditions& rc, double lambda) {
   ResolvedConditions r = rc;
@@ -485,10 +473,8 @@ Engine::Engine(Study study)
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 0; m < ax.params.size(); ++m) {
       const Parameter& p = ax.params[m];
-      if (p.target != Target::load_magnitude && p.target != Target::load_polar &&
-          p.target != Target::load_azimuth) {
-        continue;
-      }
+      const LoadPart part = parameter_family(p.target).load_part;
+      if (part == LoadPart::none || part == LoadPart::component) continue;
       auto it = std::find_if(load_plans_.begin(), load_plans_.end(), [&](const LoadPlan& l) {
         return l.kind == p.load && l.ring == p.segment;
       });
@@ -500,17 +486,17 @@ Engine::Engine(Study study)
         const int n = base_robot_.num_segments();
         if (fixed.ring_force.empty()) fixed.ring_force.assign(n, Eigen::Vector3d::Zero());
         if (fixed.ring_moment.empty()) fixed.ring_moment.assign(n, Eigen::Vector3d::Zero());
-        const Eigen::Vector3d v = load_ref(fixed, l.kind, l.ring);
+        const Eigen::Vector3d v = load_vector(fixed, l.kind, l.ring);
         l.mag0 = v.norm();
         l.dir0 = l.mag0 > 0 ? Eigen::Vector3d(v / l.mag0) : Eigen::Vector3d::UnitY();
         load_plans_.push_back(l);
         it = std::prev(load_plans_.end());
       }
       const int ai = static_cast<int>(a), mi = static_cast<int>(m);
-      if (p.target == Target::load_magnitude) {
+      if (part == LoadPart::magnitude) {
         it->mag_axis = ai, it->mag_param = mi;
         it->dir0 = p.direction;
-      } else if (p.target == Target::load_polar) {
+      } else if (part == LoadPart::polar) {
         it->polar_axis = ai, it->polar_param = mi;
       } else {
         it->az_axis = ai, it->az_param = mi;
@@ -561,91 +547,36 @@ std::size_t Engine::design_index(const std::vector<std::size_t>& idx) const {
 
 RobotSpec Engine::design_spec(const std::vector<std::size_t>& idx) const {
   RobotSpec spec = study_.robot;
-  const int n = static_cast<int>(spec.segments.size());
-  std::optional<double> rel_rod;
-  for (int a : design_axes_) {
-    const GridAxis& ax = study_.axes[a];
-    for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const Parameter& p = ax.params[m];
-      const double v = ax.values[m][idx[a]];
-      const int first = p.segment >= 0 ? p.segment : 0;
-      const int last = p.segment >= 0 ? p.segment : n - 1;
-      switch (p.target) {
-        case Target::segment_length:
-          spec.segments[p.segment].length = v;
-          break;
-        case Target::rod_total_length:
-          if (p.segment >= 0) {
-            spec.segments[p.segment].rod_total_length = v;
-          } else {
-            const double shift = v - study_.robot.segments[0].rod_total_length;
-            for (int i = 0; i < n; ++i) {
-              spec.segments[i].rod_total_length = study_.robot.segments[i].rod_total_length + shift;
-            }
-          }
-          break;
-        case Target::rod_diameter:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.diameter = v;
-          break;
-        case Target::pitch_radius:
-          for (int i = first; i <= last; ++i)
-            for (RodSpec& r : spec.segments[i].rods) r.pitch_radius = v;
-          break;
-        case Target::youngs_modulus:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.E = v;
-          break;
-        case Target::poisson_ratio:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.nu = v;
-          break;
-        case Target::stem_stiffness:
-          spec.stem.bending_stiffness = v;
-          break;
-        case Target::stem_stiffness_rel_rod:
-          rel_rod = v;
-          break;
-        case Target::end_effector_length:
-          spec.end_effector_length = v;
-          break;
-        default:
-          break;
+  // Each design parameter through its registry family; those that depend on other design
+  // values (stem_stiffness_rel_rod) afterwards.
+  for (const bool late : {false, true}) {
+    for (int a : design_axes_) {
+      const GridAxis& ax = study_.axes[a];
+      for (std::size_t m = 0; m < ax.params.size(); ++m) {
+        const Parameter& p = ax.params[m];
+        const ParameterFamily& f = parameter_family(p.target);
+        if (f.set_design && f.after_other_designs == late) f.set_design(p, ax.values[m][idx[a]], study_.robot, &spec);
       }
     }
-  }
-  if (rel_rod) {
-    // K_C relative to EI of one rod of segment 1 at this point's diameter and E.
-    spec.stem.bending_stiffness = *rel_rod * spec.segments[0].material.E * spec.segments[0].material.inertia();
   }
   return spec;
 }
 
 void Engine::apply_conditions(const Robot& robot, const std::vector<std::size_t>& idx,
                               Conditions* c) const {
-  const int n = robot.num_segments();
-  Loads& L = c->loads;
-  std::vector<std::pair<const Parameter*, double>> rod_axes;
+  // Actuation, operating conditions and load components through their registry families.
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 0; m < ax.params.size(); ++m) {
       const Parameter& p = ax.params[m];
-      const double v = ax.values[m][idx[a]];
-      switch (p.target) {
-        case Target::theta: c->actuation.theta[p.segment] = v; break;
-        case Target::delta: c->actuation.delta[p.segment] = v; break;
-        case Target::rod_displacement: rod_axes.emplace_back(&p, v); break;
-        case Target::feed: c->feed = v; break;
-        case Target::base_rotation: c->base_rotation = v; break;
-        case Target::load_component:
-          if (p.load == LoadKind::ring_force && L.ring_force.empty()) L.ring_force.assign(n, Eigen::Vector3d::Zero());
-          if (p.load == LoadKind::ring_moment && L.ring_moment.empty()) L.ring_moment.assign(n, Eigen::Vector3d::Zero());
-          load_ref(L, p.load, p.segment)[p.component] = v;
-          break;
-        default: break;  // design parameters and loads by magnitude/direction
-      }
+      const ParameterFamily& f = parameter_family(p.target);
+      if (f.set_condition) f.set_condition(robot, p, ax.values[m][idx[a]], c);
     }
   }
+  // Loads by magnitude and direction angles.
+  Loads& L = c->loads;
   for (const LoadPlan& l : load_plans_) {
-    if (l.kind == LoadKind::ring_force && L.ring_force.empty()) L.ring_force.assign(n, Eigen::Vector3d::Zero());
-    if (l.kind == LoadKind::ring_moment && L.ring_moment.empty()) L.ring_moment.assign(n, Eigen::Vector3d::Zero());
+    size_ring_loads(L, l.kind, robot.num_segments());
     auto value = [&](int axis, int param, double fallback) {
       return axis < 0 ? fallback : study_.axes[axis].values[param][idx[axis]];
     };
@@ -656,19 +587,7 @@ void Engine::apply_conditions(const Robot& robot, const std::vector<std::size_t>
       const double ph = value(l.az_axis, l.az_param, l.az0);
       dir = Eigen::Vector3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
     }
-    load_ref(L, l.kind, l.ring) = mag * dir;
-  }
-  if (!rod_axes.empty()) {
-    // Set rod j of segment i to the axis value; the rods follow the differential form
-    // q_i = Q_i alpha_i, and the bend component perpendicular to the rod keeps its value.
-    for (const auto& [p, v] : rod_axes) {
-      const SegmentConstants& s = robot.segment(p->segment);
-      Eigen::VectorXd& q = c->actuation.q[p->segment];
-      Eigen::Vector2d alpha = s.W.ldlt().solve(s.Q.transpose() * q);
-      const Eigen::Vector2d w = s.Q.row(p->rod).transpose();
-      alpha += w * (v - w.dot(alpha)) / w.squaredNorm();
-      q = s.Q * alpha;
-    }
+    load_vector(L, l.kind, l.ring) = mag * dir;
   }
 }
 
@@ -710,26 +629,17 @@ IkConditions Engine::ik_conditions(const Robot& robot, const std::vector<std::si
   c.base_rotation = study_.ik.base_rotation;
   apply_conditions(robot, idx, &c);  // loads, and feed / base rotation axes
   const IkStudy& k = study_.ik;
-  Eigen::Vector3d p = k.position;
-  double tilt = k.tilt, azimuth = k.tilt_azimuth, roll = k.roll;
+  TargetPose pose{k.position, k.tilt, k.tilt_azimuth, k.roll};
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const double v = ax.values[m][idx[a]];
-      switch (ax.params[m].target) {
-        case Target::target_x: p.x() = v; break;
-        case Target::target_y: p.y() = v; break;
-        case Target::target_z: p.z() = v; break;
-        case Target::target_tilt: tilt = v; break;
-        case Target::target_tilt_azimuth: azimuth = v; break;
-        case Target::target_roll: roll = v; break;
-        default: break;
-      }
+      const ParameterFamily& f = parameter_family(ax.params[m].target);
+      if (f.set_pose) f.set_pose(ax.values[m][idx[a]], &pose);
     }
   }
   IkConditions ic;
-  ic.target.p = p;
-  ic.target.R = target_orientation(tilt, azimuth, roll);
+  ic.target.p = pose.position;
+  ic.target.R = target_orientation(pose.tilt, pose.azimuth, pose.roll);
   ic.target.orientation = k.orientation;
   ic.target.frame = k.frame;
   ic.feed = c.feed;

@@ -19,37 +19,6 @@ namespace vcmap::grid {
 
 namespace fs = std::filesystem;
 
-bool is_design(Target t) {
-  switch (t) {
-    case Target::segment_length:
-    case Target::rod_total_length:
-    case Target::rod_diameter:
-    case Target::pitch_radius:
-    case Target::youngs_modulus:
-    case Target::poisson_ratio:
-    case Target::stem_stiffness:
-    case Target::stem_stiffness_rel_rod:
-    case Target::end_effector_length:
-      return true;
-    default:
-      return false;
-  }
-}
-
-bool is_ik_target(Target t) {
-  switch (t) {
-    case Target::target_x:
-    case Target::target_y:
-    case Target::target_z:
-    case Target::target_tilt:
-    case Target::target_tilt_azimuth:
-    case Target::target_roll:
-      return true;
-    default:
-      return false;
-  }
-}
-
 Eigen::Matrix3d target_orientation(double tilt, double azimuth, double roll) {
   const Eigen::Vector3d k(-std::sin(azimuth), std::cos(azimuth), 0.0);
   return (Eigen::AngleAxisd(tilt, k) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ())).toRotationMatrix();
@@ -121,223 +90,6 @@ std::string join(const std::vector<std::string>& items, const char* sep = ", ") 
 
 /// "value" as written in the file (scalar text) or, for a generated value, its SI number.
 std::string written(const YamlNode& n) { return n.is_scalar() ? n.raw().Scalar() : std::string(); }
-
-// ---- Parameter names -----------------------------------------------------------------
-
-/// Parses "<prefix><digits>" and returns the 1-based number; nullopt if it does not match.
-std::optional<int> indexed(std::string_view name, std::string_view prefix) {
-  if (name.size() <= prefix.size() || name.substr(0, prefix.size()) != prefix) return std::nullopt;
-  const std::string_view digits = name.substr(prefix.size());
-  int v = 0;
-  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
-  if (ec != std::errc() || end != digits.data() + digits.size() || digits.front() == '0') {
-    return std::nullopt;
-  }
-  return v;
-}
-
-struct LoadName {
-  const char* base;
-  LoadKind kind;
-  Dimension dim;
-  const char* noun;
-};
-
-constexpr LoadName kLoads[] = {
-    {"tip_force", LoadKind::tip_force, Dimension::force, "tip force"},
-    {"tip_moment", LoadKind::tip_moment, Dimension::moment, "tip moment"},
-    {"distributed_force", LoadKind::distributed_force, Dimension::force_per_length,
-     "distributed force per length"},
-    {"distributed_moment", LoadKind::distributed_moment, Dimension::moment_per_length,
-     "distributed moment per length"},
-};
-
-/// Fills the load part of `p` from suffix ("", "_x", "_y", "_z", "_polar", "_azimuth").
-bool set_load_suffix(std::string_view suffix, Parameter* p, const std::string& noun) {
-  if (suffix.empty()) {
-    p->target = Target::load_magnitude;
-    p->long_name = noun + " magnitude";
-    return true;
-  }
-  if (suffix == "_x" || suffix == "_y" || suffix == "_z") {
-    p->target = Target::load_component;
-    p->component = suffix[1] - 'x';
-    p->long_name = noun + ", " + std::string(1, suffix[1]) + "_w component";
-    return true;
-  }
-  if (suffix == "_polar") {
-    p->target = Target::load_polar;
-    p->dim = Dimension::angle;
-    p->long_name = noun + " direction: angle from +z_w";
-    return true;
-  }
-  if (suffix == "_azimuth") {
-    p->target = Target::load_azimuth;
-    p->dim = Dimension::angle;
-    p->long_name = noun + " direction: azimuth about z_w from +x_w";
-    return true;
-  }
-  return false;
-}
-
-/// Resolves a parameter name for `robot`; returns an error message instead when the name
-/// is unknown or its segment/ring/rod does not exist.
-std::optional<Parameter> resolve_parameter(const std::string& given, const RobotSpec& robot,
-                                           std::string* error) {
-  const int n = static_cast<int>(robot.segments.size());
-  Parameter p;
-  std::string name = given;
-  // Aliases (the paper's symbols).
-  if (name == "K_C") name = "stem_stiffness";
-  if (name == "L_ee") name = "end_effector_length";
-  if (name == "L_all") name = "rod_total_length";
-  if (name == "gravity") name = "distributed_force";
-  if (auto i = indexed(name, "L_all")) name = "rod_total_length" + std::to_string(*i);
-  else if (auto j = indexed(name, "L")) name = "length" + std::to_string(*j);
-  p.name = name;
-
-  auto segment_ok = [&](int i, const char* what) {
-    if (i >= 1 && i <= n) return true;
-    *error = std::string(what) + " " + std::to_string(i) + " does not exist: the robot has " +
-             std::to_string(n) + " segment(s), numbered 1 to " + std::to_string(n);
-    return false;
-  };
-  auto seg = [](int i) { return " of segment " + std::to_string(i); };
-
-  if (auto i = indexed(name, "theta")) {
-    if (!segment_ok(*i, "segment")) return std::nullopt;
-    p.target = Target::theta, p.segment = *i - 1, p.dim = Dimension::angle;
-    p.long_name = "bending angle" + seg(*i);
-  } else if (auto i2 = indexed(name, "delta")) {
-    if (!segment_ok(*i2, "segment")) return std::nullopt;
-    p.target = Target::delta, p.segment = *i2 - 1, p.dim = Dimension::angle;
-    p.long_name = "bending direction" + seg(*i2);
-  } else if (name.size() > 1 && name[0] == 'q' && name.find('_') != std::string::npos) {
-    const std::size_t us = name.find('_');
-    const auto i = indexed(name.substr(0, us), "q");
-    const auto j = indexed("r" + name.substr(us + 1), "r");
-    if (!i || !j) {
-      *error = "'" + given + "' is not a rod displacement name: expected q<segment>_<rod>, e.g. q1_2";
-      return std::nullopt;
-    }
-    if (!segment_ok(*i, "segment")) return std::nullopt;
-    const int m = static_cast<int>(robot.segments[*i - 1].rods.size());
-    if (*j < 1 || *j > m) {
-      *error = "rod " + std::to_string(*j) + " of segment " + std::to_string(*i) +
-               " does not exist: the segment has " + std::to_string(m) + " rods, numbered 1 to " +
-               std::to_string(m);
-      return std::nullopt;
-    }
-    p.target = Target::rod_displacement, p.segment = *i - 1, p.rod = *j - 1;
-    p.dim = Dimension::length;
-    p.long_name = "displacement of rod " + std::to_string(*j) + seg(*i) + " (negative = pulled)";
-  } else if (name == "feed") {
-    p.target = Target::feed, p.dim = Dimension::length, p.long_name = "stem feed length";
-  } else if (name == "base_rotation") {
-    p.target = Target::base_rotation, p.dim = Dimension::angle;
-    p.long_name = "base rotation about z_w";
-  } else if (name.rfind("length", 0) == 0 && indexed(name, "length")) {
-    const int i = *indexed(name, "length");
-    if (!segment_ok(i, "segment")) return std::nullopt;
-    p.target = Target::segment_length, p.segment = i - 1, p.dim = Dimension::length;
-    p.long_name = "length" + seg(i);
-  } else if (name == "rod_total_length" || indexed(name, "rod_total_length")) {
-    p.target = Target::rod_total_length, p.dim = Dimension::length;
-    if (name == "rod_total_length") {
-      p.long_name = "rod total length L_all of segment 1 (other segments keep their offsets)";
-    } else {
-      const int i = *indexed(name, "rod_total_length");
-      if (!segment_ok(i, "segment")) return std::nullopt;
-      p.segment = i - 1;
-      p.long_name = "rod total length L_all" + seg(i);
-    }
-  } else if (name == "rod_diameter" || indexed(name, "rod_diameter")) {
-    p.target = Target::rod_diameter, p.dim = Dimension::length;
-    p.long_name = "rod diameter";
-    if (auto i = indexed(name, "rod_diameter")) {
-      if (!segment_ok(*i, "segment")) return std::nullopt;
-      p.segment = *i - 1, p.long_name += seg(*i);
-    }
-  } else if (name == "pitch_radius" || indexed(name, "pitch_radius")) {
-    p.target = Target::pitch_radius, p.dim = Dimension::length;
-    p.long_name = "pitch radius of the rods";
-    if (auto i = indexed(name, "pitch_radius")) {
-      if (!segment_ok(*i, "segment")) return std::nullopt;
-      p.segment = *i - 1, p.long_name += seg(*i);
-    }
-  } else if (name == "E" || indexed(name, "E")) {
-    p.target = Target::youngs_modulus, p.dim = Dimension::pressure;
-    p.long_name = "Young's modulus of the rods";
-    if (auto i = indexed(name, "E")) {
-      if (!segment_ok(*i, "segment")) return std::nullopt;
-      p.segment = *i - 1, p.long_name += seg(*i);
-    }
-  } else if (name == "nu" || indexed(name, "nu")) {
-    p.target = Target::poisson_ratio, p.dim = Dimension::dimensionless;
-    p.long_name = "Poisson ratio of the rods";
-    if (auto i = indexed(name, "nu")) {
-      if (!segment_ok(*i, "segment")) return std::nullopt;
-      p.segment = *i - 1, p.long_name += seg(*i);
-    }
-  } else if (name == "stem_stiffness") {
-    p.target = Target::stem_stiffness, p.dim = Dimension::bending_stiffness;
-    p.long_name = "stem bending stiffness K_C";
-  } else if (name == "stem_stiffness_rel_rod") {
-    p.target = Target::stem_stiffness_rel_rod, p.dim = Dimension::dimensionless;
-    p.long_name = "stem bending stiffness K_C over EI of one rod of segment 1";
-  } else if (name == "end_effector_length") {
-    p.target = Target::end_effector_length, p.dim = Dimension::length;
-    p.long_name = "end-effector length L_ee";
-  } else if (name == "target_x" || name == "target_y" || name == "target_z") {
-    p.target = name == "target_x" ? Target::target_x : name == "target_y" ? Target::target_y : Target::target_z;
-    p.dim = Dimension::length;
-    p.long_name = std::string("IK target position, ") + name.back() + "_w component";
-  } else if (name == "target_tilt") {
-    p.target = Target::target_tilt, p.dim = Dimension::angle;
-    p.long_name = "IK target tilt: angle of its z axis from z_w";
-  } else if (name == "target_tilt_azimuth") {
-    p.target = Target::target_tilt_azimuth, p.dim = Dimension::angle;
-    p.long_name = "IK target tilt direction about z_w, from +x_w";
-  } else if (name == "target_roll") {
-    p.target = Target::target_roll, p.dim = Dimension::angle;
-    p.long_name = "IK target roll about its own z axis";
-  } else {
-    // Loads: tip/distributed by base name, ring loads as ring<i>_force / ring<i>_moment.
-    for (const LoadName& l : kLoads) {
-      const std::string base = l.base;
-      if (name.rfind(base, 0) != 0) continue;
-      p.load = l.kind, p.dim = l.dim;
-      if (set_load_suffix(std::string_view(name).substr(base.size()), &p, l.noun)) {
-        if (p.target == Target::load_magnitude && l.kind == LoadKind::distributed_force) {
-          p.long_name += " (weight per length along +y_w by default)";
-        }
-        return p;
-      }
-    }
-    if (name.rfind("ring", 0) == 0) {
-      const std::size_t us = name.find('_');
-      const auto i = us == std::string::npos ? std::nullopt : indexed(name.substr(0, us), "ring");
-      if (i) {
-        const std::string rest = name.substr(us + 1);
-        for (const auto& [kind_name, kind, dim] :
-             {std::tuple{"force", LoadKind::ring_force, Dimension::force},
-              std::tuple{"moment", LoadKind::ring_moment, Dimension::moment}}) {
-          const std::string k = kind_name;
-          if (rest.rfind(k, 0) != 0) continue;
-          p.load = kind, p.dim = dim, p.segment = *i - 1;
-          const std::string noun = k + " on ring " + std::to_string(*i);
-          if (set_load_suffix(std::string_view(rest).substr(k.size()), &p, noun)) {
-            if (!segment_ok(*i, "ring")) return std::nullopt;
-            return p;
-          }
-        }
-      }
-    }
-    *error = "unknown parameter";
-    return std::nullopt;
-  }
-  return p;
-}
 
 // ---- Reading helpers -----------------------------------------------------------------
 
@@ -416,47 +168,14 @@ std::vector<double> read_axis_values(const YamlNode& entry, Dimension dim) {
   return out;
 }
 
-/// Checks that the SI values of `p` are in its domain; throws at `node` naming the value.
+/// Checks that the SI values of `p` are in its family's domain; throws at `node` naming
+/// the value.
 void check_domain(const Parameter& p, const std::vector<double>& values, const YamlNode& node) {
+  const Domain& domain = parameter_family(p.target).domain;
   for (std::size_t k = 0; k < values.size(); ++k) {
-    const double v = values[k];
-    std::string expected;
-    bool ok = std::isfinite(v);
-    switch (p.target) {
-      case Target::feed:
-        ok = ok && v >= 0, expected = "a feed length >= 0 [m]";
-        break;
-      case Target::segment_length:
-      case Target::rod_total_length:
-      case Target::rod_diameter:
-      case Target::pitch_radius:
-        ok = ok && v > 0, expected = "a length > 0 [m]";
-        break;
-      case Target::youngs_modulus:
-        ok = ok && v > 0, expected = "a modulus > 0 [Pa]";
-        break;
-      case Target::poisson_ratio:
-        ok = ok && v > -1 && v < 0.5, expected = "a Poisson ratio in (-1, 0.5)";
-        break;
-      case Target::stem_stiffness:
-        ok = ok && v >= 0, expected = "a bending stiffness >= 0 [N*m^2]";
-        break;
-      case Target::stem_stiffness_rel_rod:
-        ok = ok && v >= 0, expected = "a multiple >= 0 of the EI of one rod";
-        break;
-      case Target::end_effector_length:
-        ok = ok && v >= 0, expected = "a length >= 0 [m]";
-        break;
-      case Target::target_tilt:
-        ok = ok && v >= 0 && v <= std::numbers::pi + 1e-12, expected = "a tilt angle in [0, 180] deg";
-        break;
-      default:
-        expected = "a finite value";
-        break;
-    }
-    if (!ok) {
-      node.fail("value " + std::to_string(k + 1) + " of " + p.name + " = " + fmt(v) + " " +
-                si_unit(p.dim) + " is invalid: expected " + expected);
+    if (!domain.contains(values[k])) {
+      node.fail("value " + std::to_string(k + 1) + " of " + p.name + " = " + fmt(values[k]) + " " +
+                si_unit(p.dim) + " is invalid: expected " + domain.expected);
     }
   }
 }
@@ -481,30 +200,21 @@ const std::set<std::string>& reserved_names() {
 Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot, StudyKind kind) {
   const YamlNode pn = entry.at("param");
   const std::string given = pn.as_string();
-  std::string err;
-  std::optional<Parameter> p = resolve_parameter(given, robot, &err);
-  if (p && kind == StudyKind::fk && is_ik_target(p->target)) {
-    pn.fail("'" + given + "' is a target pose parameter of IK studies: expected `kind: ik` at the "
-            "top of the study (with an `ik:` section) or an FK parameter such as theta1");
+  Resolved r = resolve_parameter(given, robot);
+  if (r.parameter) {
+    if (const std::string misuse = role_misuse(*r.parameter, kind, given); !misuse.empty()) pn.fail(misuse);
+  } else if (r.unknown) {
+    const std::vector<std::string> names = parameter_names(robot, kind);
+    std::string msg = "unknown parameter '" + given + "': expected one of " + join(names);
+    if (const auto guess = closest_match(given, names)) msg += " (did you mean '" + *guess + "'?)";
+    pn.fail(msg);
+  } else {
+    pn.fail("'" + given + "': " + r.error);
   }
-  if (p && kind == StudyKind::ik &&
-      (p->target == Target::theta || p->target == Target::delta || p->target == Target::rod_displacement)) {
-    pn.fail("'" + given + "' is an actuation parameter, which an IK study solves for: expected a "
-            "target pose parameter (target_x, target_y, target_z, target_tilt, target_tilt_azimuth, "
-            "target_roll), feed, base_rotation, a load or a design parameter");
-  }
-  if (!p) {
-    if (err == "unknown parameter") {
-      const std::vector<std::string> names = parameter_names(robot, kind);
-      std::string msg = "unknown parameter '" + given + "': expected one of " + join(names);
-      if (const auto guess = closest_match(given, names)) msg += " (did you mean '" + *guess + "'?)";
-      pn.fail(msg);
-    }
-    pn.fail("'" + given + "': " + err);
-  }
-  p->units = udunits(p->dim);
-  p->line = pn.line();
-  return *p;
+  Parameter& p = *r.parameter;
+  p.units = udunits(p.dim);
+  p.line = pn.line();
+  return p;
 }
 
 /// Reads one axis entry (not a zip): param, values and the optional direction.
@@ -526,20 +236,9 @@ void read_member(const YamlNode& entry, const RobotSpec& robot, StudyKind kind, 
     p->direction = d.normalized();
   } else if (p->target == Target::load_magnitude) {
     // Default: along the fixed load if it is non-zero, else +y_w (gravity).
-    Eigen::Vector3d v = Eigen::Vector3d::Zero();
-    const Loads& L = fixed.loads;
-    switch (p->load) {
-      case LoadKind::tip_force: v = L.tip_force; break;
-      case LoadKind::tip_moment: v = L.tip_moment; break;
-      case LoadKind::distributed_force: v = L.distributed_force; break;
-      case LoadKind::distributed_moment: v = L.distributed_moment; break;
-      case LoadKind::ring_force:
-        if (!L.ring_force.empty()) v = L.ring_force[p->segment];
-        break;
-      case LoadKind::ring_moment:
-        if (!L.ring_moment.empty()) v = L.ring_moment[p->segment];
-        break;
-    }
+    Loads L = fixed.loads;
+    size_ring_loads(L, p->load, static_cast<int>(robot.segments.size()));
+    const Eigen::Vector3d v = load_vector(L, p->load, p->segment);
     p->direction = v.norm() > 0 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d::UnitY();
   }
   *values = read_axis_values(entry, p->dim);
@@ -884,11 +583,10 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
       if (o.p == w.p) continue;
       const Parameter& q = *o.p;
       const bool same_load = p.load == q.load && p.segment == q.segment;
-      const bool p_load = p.target == Target::load_component || p.target == Target::load_magnitude ||
-                          p.target == Target::load_polar || p.target == Target::load_azimuth;
-      if (p_load && same_load && p.target == Target::load_component &&
-          (q.target == Target::load_magnitude || q.target == Target::load_polar ||
-           q.target == Target::load_azimuth)) {
+      const LoadPart p_part = parameter_family(p.target).load_part;
+      const LoadPart q_part = parameter_family(q.target).load_part;
+      if (same_load && p_part == LoadPart::component && q_part != LoadPart::none &&
+          q_part != LoadPart::component) {
         node.fail("axis " + p.name + " sets a component of a load that " + q.name +
                   " sets by magnitude/direction: expected either components or "
                   "magnitude/polar/azimuth for one load");
@@ -968,42 +666,6 @@ void check_ik(const Study& s, const YamlNode& root, const std::vector<YamlNode>&
 }
 
 }  // namespace
-
-std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind) {
-  const int n = static_cast<int>(robot.segments.size());
-  std::vector<std::string> out;
-  if (kind == StudyKind::ik) {
-    for (const char* t : {"target_x", "target_y", "target_z", "target_tilt", "target_tilt_azimuth", "target_roll"}) {
-      out.push_back(t);
-    }
-  } else {
-    for (int i = 1; i <= n; ++i) out.push_back("theta" + std::to_string(i));
-    for (int i = 1; i <= n; ++i) out.push_back("delta" + std::to_string(i));
-    for (int i = 1; i <= n; ++i)
-      for (std::size_t j = 1; j <= robot.segments[i - 1].rods.size(); ++j)
-        out.push_back(std::string("q").append(std::to_string(i)).append("_").append(std::to_string(j)));
-  }
-  out.push_back("feed");
-  out.push_back("base_rotation");
-  std::vector<std::string> loads = {"tip_force", "tip_moment", "distributed_force", "distributed_moment"};
-  for (int i = 1; i <= n; ++i) {
-    loads.push_back("ring" + std::to_string(i) + "_force");
-    loads.push_back("ring" + std::to_string(i) + "_moment");
-  }
-  for (const std::string& l : loads)
-    for (const char* suffix : {"", "_x", "_y", "_z", "_polar", "_azimuth"}) out.push_back(l + suffix);
-  out.push_back("gravity");
-  for (int i = 1; i <= n; ++i) out.push_back("length" + std::to_string(i));
-  for (const char* d : {"rod_total_length", "rod_diameter", "pitch_radius", "E", "nu"}) {
-    out.push_back(d);
-    for (int i = 1; i <= n; ++i) out.push_back(d + std::to_string(i));
-  }
-  out.push_back("stem_stiffness");
-  out.push_back("stem_stiffness_rel_rod");
-  out.push_back("end_effector_length");
-  for (const char* a : {"K_C", "L_ee", "L_all"}) out.push_back(a);
-  return out;
-}
 
 Study load_study_yaml(const std::string& text, const std::string& source_name,
                       const fs::path& base_dir) {

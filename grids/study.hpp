@@ -24,60 +24,9 @@
 #include "core/ik.hpp"
 #include "core/robot.hpp"
 #include "core/units.hpp"
+#include "grids/parameters.hpp"
 
 namespace vcmap::grid {
-
-/// A vector load a parameter can address (world frame).
-enum class LoadKind {
-  tip_force,           ///< F_ee at the end-effector tip [N]
-  tip_moment,          ///< M_ee at the end-effector tip [N m]
-  ring_force,          ///< F_i on ring i [N]
-  ring_moment,         ///< M_i on ring i [N m]
-  distributed_force,   ///< f_e per unit length (weight: "2 g/m" along +y_w) [N/m]
-  distributed_moment,  ///< l_e per unit length [N m/m]
-};
-
-/// What a swept parameter sets at each grid point.
-enum class Target {
-  // Actuation and operating conditions (same robot).
-  theta,             ///< bend angle of `segment` [rad]
-  delta,             ///< bend direction of `segment` [rad]
-  rod_displacement,  ///< rod `rod` of `segment` [m]; see Parameter::rod
-  feed,              ///< stem feed l [m]
-  base_rotation,     ///< phi [rad]
-  load_component,    ///< component `component` (0..2 = x, y, z) of load `load`
-  load_magnitude,    ///< |load| along Parameter::direction (or the polar/azimuth axes)
-  load_polar,        ///< angle of the load from +z_w [rad]
-  load_azimuth,      ///< angle of the load about z_w from +x_w towards +y_w [rad]
-  // Design parameters: a different Robot per value.
-  segment_length,          ///< L_i [m]
-  rod_total_length,        ///< L_all,i [m]; all segments: L_all,1 = value, offsets kept
-  rod_diameter,            ///< d [m]
-  pitch_radius,            ///< rho of every rod of the segment(s) [m]
-  youngs_modulus,          ///< E [Pa]
-  poisson_ratio,           ///< nu [-]
-  stem_stiffness,          ///< K_C [N m^2]
-  stem_stiffness_rel_rod,  ///< K_C as a multiple of EI of a segment-1 rod at that point [-]
-  end_effector_length,     ///< L_ee [m]
-  // Target pose of an IK study (kind: ik).
-  target_x,             ///< target position, x_w component [m]
-  target_y,             ///< target position, y_w component [m]
-  target_z,             ///< target position, z_w component [m]
-  target_tilt,          ///< angle of the target's z axis from z_w [rad]
-  target_tilt_azimuth,  ///< direction of that tilt about z_w, from +x_w towards +y_w [rad]
-  target_roll,          ///< rotation of the target about its own z axis [rad]
-};
-
-/// True for the design targets (they change the Robot).
-bool is_design(Target t);
-/// True for the IK target pose parameters (target_x .. target_roll).
-bool is_ik_target(Target t);
-
-/// What a study solves at each grid point.
-enum class StudyKind {
-  fk,  ///< forward kinematics: the actuation is given, the shape is solved for (default)
-  ik,  ///< inverse kinematics: the target pose is given, the actuation is solved for
-};
 
 /// Orientation of an IK target from its tilt, tilt azimuth and roll:
 ///   R_g = Rot(k, tilt) Rz(roll),  k = (-sin azimuth, cos azimuth, 0),
@@ -96,23 +45,6 @@ struct IkStudy {
   /// base_rotation axis fixes them per point.
   std::optional<double> feed, base_rotation;
   IkOptions options;  ///< method, tolerances, iteration budget, max_feed, steps
-};
-
-/// One swept parameter, resolved against the robot.
-struct Parameter {
-  std::string name;       ///< canonical name, e.g. "theta1", "tip_force_y", "rod_diameter"
-  Target target = Target::feed;
-  int segment = -1;       ///< 0-based segment (or ring); -1 = every segment (design targets)
-  int rod = -1;           ///< 0-based rod of `segment` (rod_displacement)
-  LoadKind load = LoadKind::tip_force;  ///< load targets
-  int component = 0;      ///< load_component: 0, 1, 2
-  /// load_magnitude: unit direction the magnitude acts along (world) when no polar or
-  /// azimuth axis is given; default the direction of the fixed load, else +y_w (gravity).
-  Eigen::Vector3d direction = Eigen::Vector3d::UnitY();
-  Dimension dim = Dimension::dimensionless;
-  std::string units;      ///< UDUNITS string of the SI values, e.g. "rad", "N", "N m"
-  std::string long_name;  ///< e.g. "bending angle of segment 1"
-  int line = 0;           ///< line of the `param` key in the study file
 };
 
 /// One grid dimension: one parameter, or several zipped ones that vary together.
@@ -206,10 +138,7 @@ Study default_study();
 const char* default_study_yaml();
 inline constexpr const char* kDefaultStudySource = "configs/studies/default.yaml (embedded)";
 
-/// Every parameter name an axis accepts for a robot of `segments` segments, e.g. for
-/// help texts: "theta1", "delta1", "q1_1", ..., "tip_force_x", ... (for kind ik the
-/// target pose parameters target_x .. target_roll replace the actuation).
-std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind = StudyKind::fk);
+// parameter_names(), resolve_parameter() and the families: grids/parameters.hpp.
 
 /// Names of the status values of a study kind, in value order (the CF flag_meanings):
 /// fk: converged max_iterations diverged invalid_input; ik: converged unreachable
