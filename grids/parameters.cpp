@@ -447,7 +447,7 @@ void list_loads(const RobotSpec& robot, std::vector<std::string>* out) {
   }
   for (const std::string& load : loads) {
     for (const ParameterFamily& f : kFamilies) {
-      if (is_load_family(f)) out->push_back(replace(f.pattern, "load", load));
+      if (is_load_family(f)) expand_names(replace(f.pattern, "load", load), robot, 0, out);
     }
   }
 }
