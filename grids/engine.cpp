@@ -22,6 +22,7 @@
 #include "core/ik.hpp"
 #include "core/lumped_rod.hpp"
 #include "core/stiffness.hpp"
+#include "grids/output_catalogue.hpp"
 #include "grids/row_queue.hpp"
 
 namespace vcmap::grid {
@@ -123,215 +124,7 @@ std::size_t OutputLayout::bytes_per_point() const {
   return b;
 }
 
-OutputLayout output_layout(const Study& s) {
-  OutputLayout L;
-  const OutputSelection& o = s.outputs;
-  const int n = static_cast<int>(s.robot.segments.size());
-  auto dim = [&](const std::string& name) -> const TrailingDimension* {
-    for (const TrailingDimension& d : L.trailing)
-      if (d.name == name) return &d;
-    return nullptr;
-  };
-  auto need = [&](const std::string& name) {
-    if (dim(name)) return;
-    TrailingDimension d;
-    d.name = name;
-    if (name == "xyz") {
-      d.labels = {"x", "y", "z"};
-      d.long_name = "world frame component";
-    } else if (name == "body_axis") {
-      d.labels = {"x_b", "y_b", "z_b"};
-      d.long_name = "body frame axis (column of the rotation matrix)";
-    } else if (name == "ring") {
-      for (int i = 1; i <= n; ++i) d.coords.push_back(i);
-      d.units = "1";
-      d.long_name = "ring number (end ring of segment i)";
-    } else if (name == "sample") {
-      const int K = o.shape_samples;
-      for (int k = 0; k < K; ++k) d.coords.push_back(static_cast<double>(k) / (K - 1));
-      d.units = "1";
-      d.long_name = "normalised arc length s / (l + sum L_i + L_ee)";
-    } else if (name == "rod") {
-      for (int i = 0; i < n; ++i)
-        for (std::size_t j = 0; j < s.robot.segments[i].rods.size(); ++j)
-          d.labels.push_back("seg" + std::to_string(i + 1) + "_rod" + std::to_string(j + 1));
-      d.long_name = "backbone rod (segment, rod)";
-    } else if (name == "segment") {
-      for (int i = 1; i <= n; ++i) d.coords.push_back(i);
-      d.units = "1";
-      d.long_name = "segment number";
-    } else if (name == "twist") {
-      d.labels = {"dp_x", "dp_y", "dp_z", "dtheta_x", "dtheta_y", "dtheta_z"};
-      d.long_name = "tip displacement and small rotation, world frame (rows of C)";
-    } else if (name == "wrench") {
-      d.labels = {"F_x", "F_y", "F_z", "M_x", "M_y", "M_z"};
-      d.long_name = "tip force and moment, world frame (columns of C)";
-    }
-    d.size = d.labels.empty() ? d.coords.size() : d.labels.size();
-    L.trailing.push_back(std::move(d));
-  };
-  auto var = [&](std::string name, ValueType type, std::vector<std::string> trailing,
-                 std::string units, std::string long_name) {
-    OutputVariable v;
-    v.name = std::move(name);
-    v.type = type;
-    v.values_per_point = 1;
-    for (const std::string& t : trailing) {
-      need(t);
-      v.values_per_point *= dim(t)->size;
-    }
-    v.trailing = std::move(trailing);
-    v.units = std::move(units);
-    v.long_name = std::move(long_name);
-    L.variables.push_back(std::move(v));
-    return &L.variables.back();
-  };
-  auto zipped = [&] {
-    for (const GridAxis& a : s.axes) {
-      for (std::size_t m = 1; m < a.params.size(); ++m) {
-        const Parameter& p = a.params[m];
-        var(p.name, ValueType::f64, {}, p.units, p.long_name + " (zipped with " + a.name + ")");
-      }
-    }
-  };
-  auto flags = [](StudyKind kind) {
-    std::string m;
-    for (int k = 0; k < 4; ++k) m += std::string(k ? " " : "") + status_name(kind, k);
-    return m;
-  };
-  if (s.kind == StudyKind::ik) {
-    // Which of feed and base rotation the IK solves for (free: no fixed value, no axis).
-    bool feed_free = !s.ik.feed, phi_free = !s.ik.base_rotation;
-    for (const GridAxis& a : s.axes)
-      for (const Parameter& p : a.params) {
-        if (p.target == Target::feed) feed_free = false;
-        if (p.target == Target::base_rotation) phi_free = false;
-      }
-    const bool orient = s.ik.orientation;
-    const std::string frame = s.ik.frame == IkFrame::tip ? "tip" : "end ring n";
-    OutputVariable* st = var("status", ValueType::u8, {}, "", "status of the VC inverse kinematics (reachability)");
-    st->flag_values = {0, 1, 2, 3};
-    st->flag_meanings = flags(StudyKind::ik);
-    if (o.solver) {
-      var("iterations", ValueType::i32, {}, "1", "VC IK iterations (all attempts at the point)");
-      var("integrations", ValueType::i32, {}, "1", "ODE integrations of the VC IK (all attempts at the point)");
-      var("residual", ValueType::f64, {}, "1", "final scaled residual of the VC IK, max norm");
-    }
-    var("position_error", ValueType::f64, {}, "m",
-        "VC IK: distance of the reached " + frame + " from the target (closest pose when unreachable)");
-    if (orient) {
-      var("rotation_error", ValueType::f64, {}, "rad", "VC IK: angle between the reached and the target orientation");
-    }
-    if (o.actuation) {
-      var("theta", ValueType::f64, {"segment"}, "rad", "VC IK: bending angle theta_i");
-      var("delta", ValueType::f64, {"segment"}, "rad", "VC IK: bending direction delta_i");
-      if (feed_free) var("feed", ValueType::f64, {}, "m", "VC IK: stem feed l");
-      if (phi_free) var("base_rotation", ValueType::f64, {}, "rad", "VC IK: base rotation phi");
-    }
-    if (o.rod_displacements) {
-      var("rod_displacement", ValueType::f64, {"rod"}, "m", "VC IK: rod displacement q = Q alpha (negative = pulled)");
-    }
-    if (o.tip) var("reached_position", ValueType::f64, {"xyz"}, "m", "VC IK: reached " + frame + " position, world frame");
-    if (o.tip_rotation) {
-      var("reached_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC IK: reached " + frame + " rotation matrix");
-    }
-    if (o.cc) {
-      OutputVariable* cs = var("cc_status", ValueType::u8, {}, "", "status of the CC inverse kinematics");
-      cs->flag_values = {0, 1, 2, 3};
-      cs->flag_meanings = flags(StudyKind::ik);
-      var("cc_position_error", ValueType::f64, {}, "m", "CC IK: distance of the CC " + frame + " from the target");
-      if (orient) var("cc_rotation_error", ValueType::f64, {}, "rad", "CC IK: orientation error of the CC pose");
-      if (o.actuation) {
-        var("cc_theta", ValueType::f64, {"segment"}, "rad", "CC IK: bending angle theta_i");
-        var("cc_delta", ValueType::f64, {"segment"}, "rad", "CC IK: bending direction delta_i");
-        if (feed_free) var("cc_feed", ValueType::f64, {}, "m", "CC IK: stem feed l");
-        if (phi_free) var("cc_base_rotation", ValueType::f64, {}, "rad", "CC IK: base rotation phi");
-      }
-      if (o.rod_displacements) {
-        var("cc_rod_displacement", ValueType::f64, {"rod"}, "m", "CC IK: rod displacement q = Q alpha");
-      }
-    }
-    if (o.stiffness) {
-      var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
-          "VC tip compliance at the IK actuation, world frame (blocks in m/N, m/(N m), rad/N, rad/(N m))");
-      var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-          "VC directional stiffness k_a = 1/C_aa at the IK actuation");
-      OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict at the IK actuation");
-      sv->flag_values = {0, 1};
-      sv->flag_meanings = "unstable stable";
-      var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
-          "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
-    }
-    if (o.cc_command) {
-      var("cc_command_position_error", ValueType::f64, {}, "m",
-          "VC robot commanded with the CC IK actuation: distance of its " + frame + " from the target");
-      if (orient) {
-        var("cc_command_rotation_error", ValueType::f64, {}, "rad",
-            "VC robot commanded with the CC IK actuation: orientation error");
-      }
-    }
-    zipped();
-    return L;
-  }
-  OutputVariable* st = var("status", ValueType::u8, {}, "", "solver status of the VC forward kinematics");
-  st->flag_values = {0, 1, 2, 3};
-  st->flag_meanings = flags(StudyKind::fk);
-  if (o.solver) {
-    var("iterations", ValueType::i32, {}, "1", "solver iterations (all attempts at the point)");
-    var("integrations", ValueType::i32, {}, "1", "ODE integrations (all attempts at the point)");
-    var("residual", ValueType::f64, {}, "1", "final scaled residual, max norm");
-  }
-  if (o.tip) var("tip_position", ValueType::f64, {"xyz"}, "m", "VC tip position (end-effector tip), world frame");
-  if (o.tip_rotation) {
-    var("tip_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC tip rotation matrix R_WT");
-  }
-  if (o.rings) {
-    var("ring_position", ValueType::f64, {"ring", "xyz"}, "m", "VC end-ring positions, world frame");
-    var("ring_rotation", ValueType::f64, {"ring", "xyz", "body_axis"}, "1", "VC end-ring rotation matrices");
-  }
-  if (o.shape_samples > 0) {
-    var("shape", ValueType::f64, {"sample", "xyz"}, "m", "VC backbone shape at normalised arc lengths");
-  }
-  if (o.rod_displacements) {
-    var("rod_displacement", ValueType::f64, {"rod"}, "m", "rod displacement q = Q alpha (negative = pulled)");
-  }
-  if (o.cc) {
-    var("cc_tip_position", ValueType::f64, {"xyz"}, "m", "CC tip position, world frame");
-    if (o.tip_rotation) var("cc_tip_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "CC tip rotation matrix");
-    if (o.shape_samples > 0) {
-      var("cc_shape", ValueType::f64, {"sample", "xyz"}, "m", "CC backbone shape at normalised arc lengths");
-    }
-  }
-  if (o.discrepancy) {
-    var("tip_discrepancy", ValueType::f64, {}, "m", "CC-vs-VC tip position distance");
-    var("tip_angle_discrepancy", ValueType::f64, {}, "rad", "CC-vs-VC tip orientation angle");
-    var("shape_discrepancy", ValueType::f64, {}, "m",
-        "CC-vs-VC max shape distance over normalised arc length");
-  }
-  if (o.assumption3) {
-    var("assumption3_error", ValueType::f64, {}, "1", "assumption-3 error, max over arc length");
-  }
-  if (o.stiffness) {
-    var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
-        "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
-        "(blocks in m/N, m/(N m), rad/N, rad/(N m))");
-    var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-        "VC directional stiffness k_a = 1/C_aa (inf along a rigid direction)");
-    OutputVariable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict");
-    sv->flag_values = {0, 1};
-    sv->flag_meanings = "unstable stable";
-    var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
-        "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
-  }
-  if (o.lumped) {
-    var("lumped_directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-        "lumped-rod directional stiffness k_a = 1/C_aa (rod of m K_B, m K_E at the VC tip orientation)");
-    var("lumped_couple_error", ValueType::f64, {}, "rad",
-        "lumped rod: tip orientation error of the matched actuation couple");
-  }
-  zipped();
-  return L;
-}
+// output_layout(): grids/output_catalogue.cpp.
 
 std::size_t expected_output_bytes(const Study& study, const OutputLayout& layout) {
   std::size_t b = study.point_count() * layout.bytes_per_point();
@@ -361,16 +154,9 @@ void RowResult::reset(const OutputLayout& layout, std::size_t row_length) {
 
 // ---- Engine internals ----------------------------------------------------------------
 
-struct Engine::Columns {
-  int status = -1, iterations = -1, integrations = -1, residual = -1;
-  int tip = -1, tip_rot = -1, ring_pos = -1, ring_rot = -1, shape = -1, rods = -1;
-  int cc_tip = -1, cc_rot = -1, cc_shape = -1;
-  int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
-  int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
-  // IK studies
-  int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
-  int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
-      cc_rods = -1, cmd_pos_err = -1, cmd_rot_err = -1;
+/// The layout index of every output the point code fills (grids/output_catalogue.hpp),
+/// and of the zipped parameters.
+struct Engine::Columns : OutputSlots {
   struct Zip {
     int var, axis, param;
   };
@@ -414,47 +200,7 @@ Engine::Engine(Study study)
       cols_(std::make_unique<Columns>()) {
   if (study_.axes.empty()) throw InputError(study_.source + ": a study needs at least one axis");
   Columns& c = *cols_;
-  c.status = layout_.index("status");
-  c.iterations = layout_.index("iterations");
-  c.integrations = layout_.index("integrations");
-  c.residual = layout_.index("residual");
-  c.tip = layout_.index("tip_position");
-  c.tip_rot = layout_.index("tip_rotation");
-  c.ring_pos = layout_.index("ring_position");
-  c.ring_rot = layout_.index("ring_rotation");
-  c.shape = layout_.index("shape");
-  c.rods = layout_.index("rod_displacement");
-  c.cc_tip = layout_.index("cc_tip_position");
-  c.cc_rot = layout_.index("cc_tip_rotation");
-  c.cc_shape = layout_.index("cc_shape");
-  c.d_pos = layout_.index("tip_discrepancy");
-  c.d_ang = layout_.index("tip_angle_discrepancy");
-  c.d_shape = layout_.index("shape_discrepancy");
-  c.a3 = layout_.index("assumption3_error");
-  c.compliance = layout_.index("compliance");
-  c.k_dir = layout_.index("directional_stiffness");
-  c.stable = layout_.index("stable");
-  c.min_eig = layout_.index("min_stiffness_eigenvalue");
-  c.lumped_k = layout_.index("lumped_directional_stiffness");
-  c.lumped_err = layout_.index("lumped_couple_error");
-  c.pos_err = layout_.index("position_error");
-  c.rot_err = layout_.index("rotation_error");
-  c.theta = layout_.index("theta");
-  c.delta = layout_.index("delta");
-  c.feed = layout_.index("feed");
-  c.phi = layout_.index("base_rotation");
-  c.reached = layout_.index("reached_position");
-  c.reached_rot = layout_.index("reached_rotation");
-  c.cc_status = layout_.index("cc_status");
-  c.cc_pos_err = layout_.index("cc_position_error");
-  c.cc_rot_err = layout_.index("cc_rotation_error");
-  c.cc_theta = layout_.index("cc_theta");
-  c.cc_delta = layout_.index("cc_delta");
-  c.cc_feed = layout_.index("cc_feed");
-  c.cc_phi = layout_.index("cc_base_rotation");
-  c.cc_rods = layout_.index("cc_rod_displacement");
-  c.cmd_pos_err = layout_.index("cc_command_position_error");
-  c.cmd_rot_err = layout_.index("cc_command_rotation_error");
+  bind_output_slots(layout_, &c);
   for (const OutputVariable& v : layout_.variables) c.vpp.push_back(v.values_per_point);
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];

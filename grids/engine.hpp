@@ -84,10 +84,8 @@ struct OutputLayout {
   std::size_t bytes_per_point() const;
 };
 
-/// The output variables of `study` (names: status, iterations, integrations, residual,
-/// tip_position, tip_rotation, ring_position, ring_rotation, shape, rod_displacement,
-/// cc_tip_position, cc_tip_rotation, cc_shape, tip_discrepancy, tip_angle_discrepancy,
-/// shape_discrepancy, assumption3_error, and one per zipped parameter after the first).
+/// The output variables of `study`: the outputs of the catalogue (grids/output_catalogue.hpp)
+/// the study stores, in catalogue order, then one per zipped parameter after the first.
 OutputLayout output_layout(const Study& study);
 
 /// Uncompressed size of a study's output: every variable over every point, the axis and

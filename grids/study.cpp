@@ -2,7 +2,6 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -12,6 +11,7 @@
 #include <sstream>
 
 #include "core/config.hpp"
+#include "grids/output_catalogue.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"
 
@@ -178,23 +178,6 @@ void check_domain(const Parameter& p, const std::vector<double>& values, const Y
                 si_unit(p.dim) + " is invalid: expected " + domain.expected);
     }
   }
-}
-
-/// Output names that an axis must not take (they are variables or trailing dims).
-const std::set<std::string>& reserved_names() {
-  static const std::set<std::string> names = {
-      "status", "iterations", "integrations", "residual", "tip_position", "tip_rotation",
-      "ring_position", "ring_rotation", "shape", "cc_shape", "rod_displacement",
-      "cc_tip_position", "cc_tip_rotation", "tip_discrepancy", "tip_angle_discrepancy",
-      "shape_discrepancy", "assumption3_error", "compliance", "directional_stiffness", "stable",
-      "min_stiffness_eigenvalue", "lumped_directional_stiffness", "lumped_couple_error", "done",
-      "xyz", "body_axis", "sample", "ring", "rod", "wrench", "twist",
-      // IK studies
-      "theta", "delta", "position_error", "rotation_error", "reached_position", "reached_rotation",
-      "cc_status", "cc_iterations", "cc_theta", "cc_delta", "cc_feed", "cc_base_rotation",
-      "cc_rod_displacement", "cc_position_error", "cc_rotation_error", "cc_command_position_error",
-      "cc_command_rotation_error", "segment"};
-  return names;
 }
 
 Parameter read_parameter(const YamlNode& entry, const RobotSpec& robot, StudyKind kind) {
@@ -554,7 +537,7 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
   for (std::size_t a = 0; a < s.axes.size(); ++a) {
     const GridAxis& ax = s.axes[a];
     const YamlNode& node = axis_nodes[a];
-    if (reserved_names().count(ax.name)) {
+    if (reserved_output_names().count(ax.name)) {
       node.fail("axis name '" + ax.name + "' is taken by an output variable or dimension; "
                 "rename the axis with name:");
     }

@@ -1,0 +1,276 @@
+#include "grids/output_catalogue.hpp"
+
+#include <sstream>
+
+namespace vcmap::grid {
+
+namespace {
+
+using S = OutputSlots;
+using Ctx = OutputContext;
+constexpr StudyKind FK = StudyKind::fk, IK = StudyKind::ik;
+constexpr ValueType F64 = ValueType::f64, U8 = ValueType::u8, I32 = ValueType::i32;
+
+// When an output is stored (nullptr: always).
+bool solver(const Ctx& c) { return c.selection.solver; }
+bool tip(const Ctx& c) { return c.selection.tip; }
+bool tip_rotation(const Ctx& c) { return c.selection.tip_rotation; }
+bool rings(const Ctx& c) { return c.selection.rings; }
+bool shape(const Ctx& c) { return c.selection.shape_samples > 0; }
+bool rods(const Ctx& c) { return c.selection.rod_displacements; }
+bool cc(const Ctx& c) { return c.selection.cc; }
+bool cc_tip_rotation(const Ctx& c) { return c.selection.cc && c.selection.tip_rotation; }
+bool cc_shape(const Ctx& c) { return c.selection.cc && c.selection.shape_samples > 0; }
+bool discrepancy(const Ctx& c) { return c.selection.discrepancy; }
+bool assumption3(const Ctx& c) { return c.selection.assumption3; }
+bool stiffness(const Ctx& c) { return c.selection.stiffness; }
+bool lumped(const Ctx& c) { return c.selection.lumped; }
+bool orientation(const Ctx& c) { return c.orientation; }
+bool actuation(const Ctx& c) { return c.selection.actuation; }
+bool free_feed(const Ctx& c) { return c.selection.actuation && c.feed_free; }
+bool free_phi(const Ctx& c) { return c.selection.actuation && c.phi_free; }
+bool cc_orientation(const Ctx& c) { return c.selection.cc && c.orientation; }
+bool cc_actuation(const Ctx& c) { return c.selection.cc && c.selection.actuation; }
+bool cc_free_feed(const Ctx& c) { return cc_actuation(c) && c.feed_free; }
+bool cc_free_phi(const Ctx& c) { return cc_actuation(c) && c.phi_free; }
+bool cc_rods(const Ctx& c) { return c.selection.cc && c.selection.rod_displacements; }
+bool cc_command(const Ctx& c) { return c.selection.cc_command; }
+bool cc_command_orientation(const Ctx& c) { return c.selection.cc_command && c.orientation; }
+
+constexpr const char* kCompliance =
+    "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
+    "(blocks in m/N, m/(N m), rad/N, rad/(N m))";
+constexpr const char* kMinEigenvalue =
+    "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)";
+
+/// Every output, by study kind in storage order.
+const OutputEntry kOutputs[] = {
+    // ---- IK studies ----
+    {IK, "status", U8, "", "", "status of the VC inverse kinematics (reachability)", nullptr, &S::status,
+     OutputFlags::status},
+    {IK, "iterations", I32, "", "1", "VC IK iterations (all attempts at the point)", solver, &S::iterations},
+    {IK, "integrations", I32, "", "1", "ODE integrations of the VC IK (all attempts at the point)", solver,
+     &S::integrations},
+    {IK, "residual", F64, "", "1", "final scaled residual of the VC IK, max norm", solver, &S::residual},
+    {IK, "position_error", F64, "", "m",
+     "VC IK: distance of the reached {frame} from the target (closest pose when unreachable)", nullptr, &S::pos_err},
+    {IK, "rotation_error", F64, "", "rad", "VC IK: angle between the reached and the target orientation",
+     orientation, &S::rot_err},
+    {IK, "theta", F64, "segment", "rad", "VC IK: bending angle theta_i", actuation, &S::theta},
+    {IK, "delta", F64, "segment", "rad", "VC IK: bending direction delta_i", actuation, &S::delta},
+    {IK, "feed", F64, "", "m", "VC IK: stem feed l", free_feed, &S::feed, OutputFlags::none, false},
+    {IK, "base_rotation", F64, "", "rad", "VC IK: base rotation phi", free_phi, &S::phi, OutputFlags::none, false},
+    {IK, "rod_displacement", F64, "rod", "m", "VC IK: rod displacement q = Q alpha (negative = pulled)", rods,
+     &S::rods},
+    {IK, "reached_position", F64, "xyz", "m", "VC IK: reached {frame} position, world frame", tip, &S::reached},
+    {IK, "reached_rotation", F64, "xyz body_axis", "1", "VC IK: reached {frame} rotation matrix", tip_rotation,
+     &S::reached_rot},
+    {IK, "cc_status", U8, "", "", "status of the CC inverse kinematics", cc, &S::cc_status, OutputFlags::status},
+    {IK, "cc_position_error", F64, "", "m", "CC IK: distance of the CC {frame} from the target", cc,
+     &S::cc_pos_err},
+    {IK, "cc_rotation_error", F64, "", "rad", "CC IK: orientation error of the CC pose", cc_orientation,
+     &S::cc_rot_err},
+    {IK, "cc_theta", F64, "segment", "rad", "CC IK: bending angle theta_i", cc_actuation, &S::cc_theta},
+    {IK, "cc_delta", F64, "segment", "rad", "CC IK: bending direction delta_i", cc_actuation, &S::cc_delta},
+    {IK, "cc_feed", F64, "", "m", "CC IK: stem feed l", cc_free_feed, &S::cc_feed},
+    {IK, "cc_base_rotation", F64, "", "rad", "CC IK: base rotation phi", cc_free_phi, &S::cc_phi},
+    {IK, "cc_rod_displacement", F64, "rod", "m", "CC IK: rod displacement q = Q alpha", cc_rods, &S::cc_rods},
+    {IK, "compliance", F64, "twist wrench", "SI",
+     "VC tip compliance at the IK actuation, world frame (blocks in m/N, m/(N m), rad/N, rad/(N m))", stiffness,
+     &S::compliance},
+    {IK, "directional_stiffness", F64, "xyz", "N/m", "VC directional stiffness k_a = 1/C_aa at the IK actuation",
+     stiffness, &S::k_dir},
+    {IK, "stable", U8, "", "", "VC elastic stability verdict at the IK actuation", stiffness, &S::stable,
+     OutputFlags::stability},
+    {IK, "min_stiffness_eigenvalue", F64, "", "1", kMinEigenvalue, stiffness, &S::min_eig},
+    {IK, "cc_command_position_error", F64, "", "m",
+     "VC robot commanded with the CC IK actuation: distance of its {frame} from the target", cc_command,
+     &S::cmd_pos_err},
+    {IK, "cc_command_rotation_error", F64, "", "rad", "VC robot commanded with the CC IK actuation: orientation error",
+     cc_command_orientation, &S::cmd_rot_err},
+    // ---- FK studies ----
+    {FK, "status", U8, "", "", "solver status of the VC forward kinematics", nullptr, &S::status, OutputFlags::status},
+    {FK, "iterations", I32, "", "1", "solver iterations (all attempts at the point)", solver, &S::iterations},
+    {FK, "integrations", I32, "", "1", "ODE integrations (all attempts at the point)", solver, &S::integrations},
+    {FK, "residual", F64, "", "1", "final scaled residual, max norm", solver, &S::residual},
+    {FK, "tip_position", F64, "xyz", "m", "VC tip position (end-effector tip), world frame", tip, &S::tip},
+    {FK, "tip_rotation", F64, "xyz body_axis", "1", "VC tip rotation matrix R_WT", tip_rotation, &S::tip_rot},
+    {FK, "ring_position", F64, "ring xyz", "m", "VC end-ring positions, world frame", rings, &S::ring_pos},
+    {FK, "ring_rotation", F64, "ring xyz body_axis", "1", "VC end-ring rotation matrices", rings, &S::ring_rot},
+    {FK, "shape", F64, "sample xyz", "m", "VC backbone shape at normalised arc lengths", shape, &S::shape},
+    {FK, "rod_displacement", F64, "rod", "m", "rod displacement q = Q alpha (negative = pulled)", rods, &S::rods},
+    {FK, "cc_tip_position", F64, "xyz", "m", "CC tip position, world frame", cc, &S::cc_tip},
+    {FK, "cc_tip_rotation", F64, "xyz body_axis", "1", "CC tip rotation matrix", cc_tip_rotation, &S::cc_rot},
+    {FK, "cc_shape", F64, "sample xyz", "m", "CC backbone shape at normalised arc lengths", cc_shape, &S::cc_shape},
+    {FK, "tip_discrepancy", F64, "", "m", "CC-vs-VC tip position distance", discrepancy, &S::d_pos},
+    {FK, "tip_angle_discrepancy", F64, "", "rad", "CC-vs-VC tip orientation angle", discrepancy, &S::d_ang},
+    {FK, "shape_discrepancy", F64, "", "m", "CC-vs-VC max shape distance over normalised arc length", discrepancy,
+     &S::d_shape},
+    {FK, "assumption3_error", F64, "", "1", "assumption-3 error, max over arc length", assumption3, &S::a3},
+    {FK, "compliance", F64, "twist wrench", "SI", kCompliance, stiffness, &S::compliance},
+    {FK, "directional_stiffness", F64, "xyz", "N/m",
+     "VC directional stiffness k_a = 1/C_aa (inf along a rigid direction)", stiffness, &S::k_dir},
+    {FK, "stable", U8, "", "", "VC elastic stability verdict", stiffness, &S::stable, OutputFlags::stability},
+    {FK, "min_stiffness_eigenvalue", F64, "", "1", kMinEigenvalue, stiffness, &S::min_eig},
+    {FK, "lumped_directional_stiffness", F64, "xyz", "N/m",
+     "lumped-rod directional stiffness k_a = 1/C_aa (rod of m K_B, m K_E at the VC tip orientation)", lumped,
+     &S::lumped_k},
+    {FK, "lumped_couple_error", F64, "", "rad", "lumped rod: tip orientation error of the matched actuation couple",
+     lumped, &S::lumped_err},
+};
+
+constexpr TrailingEntry kTrailing[] = {
+    {"xyz", "world frame component"},
+    {"body_axis", "body frame axis (column of the rotation matrix)"},
+    {"ring", "ring number (end ring of segment i)"},
+    {"sample", "normalised arc length s / (l + sum L_i + L_ee)"},
+    {"rod", "backbone rod (segment, rod)"},
+    {"segment", "segment number"},
+    {"twist", "tip displacement and small rotation, world frame (rows of C)"},
+    {"wrench", "tip force and moment, world frame (columns of C)"},
+};
+
+/// The coordinates of trailing dimension `name` for study `s`.
+TrailingDimension trailing_dimension(const TrailingEntry& e, const Study& s) {
+  const int n = static_cast<int>(s.robot.segments.size());
+  const std::string name = e.name;
+  TrailingDimension d;
+  d.name = name;
+  d.long_name = e.long_name;
+  auto numbers = [&d](int count) {
+    for (int i = 1; i <= count; ++i) d.coords.push_back(i);
+    d.units = "1";
+  };
+  if (name == "xyz") {
+    d.labels = {"x", "y", "z"};
+  } else if (name == "body_axis") {
+    d.labels = {"x_b", "y_b", "z_b"};
+  } else if (name == "ring" || name == "segment") {
+    numbers(n);
+  } else if (name == "sample") {
+    const int K = s.outputs.shape_samples;
+    for (int k = 0; k < K; ++k) d.coords.push_back(static_cast<double>(k) / (K - 1));
+    d.units = "1";
+  } else if (name == "rod") {
+    for (int i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < s.robot.segments[i].rods.size(); ++j)
+        d.labels.push_back("seg" + std::to_string(i + 1) + "_rod" + std::to_string(j + 1));
+  } else if (name == "twist") {
+    d.labels = {"dp_x", "dp_y", "dp_z", "dtheta_x", "dtheta_y", "dtheta_z"};
+  } else if (name == "wrench") {
+    d.labels = {"F_x", "F_y", "F_z", "M_x", "M_y", "M_z"};
+  }
+  d.size = d.labels.empty() ? d.coords.size() : d.labels.size();
+  return d;
+}
+
+std::vector<std::string> split(const char* words) {
+  std::vector<std::string> out;
+  std::istringstream in(words);
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+
+std::string flag_meanings(StudyKind kind) {
+  std::string m;
+  for (int k = 0; k < 4; ++k) m += std::string(k ? " " : "") + status_name(kind, k);
+  return m;
+}
+
+/// The context that decides which outputs `s` stores.
+OutputContext context(const Study& s) {
+  // Which of feed and base rotation the IK solves for (free: no fixed value, no axis).
+  bool feed_free = !s.ik.feed, phi_free = !s.ik.base_rotation;
+  for (const GridAxis& a : s.axes)
+    for (const Parameter& p : a.params) {
+      if (p.target == Target::feed) feed_free = false;
+      if (p.target == Target::base_rotation) phi_free = false;
+    }
+  return {s.outputs, s.ik.orientation, feed_free, phi_free};
+}
+
+/// Appends the trailing dimensions of `v` to the layout (first use order); returns the
+/// values per point.
+std::size_t need_trailing(const std::vector<std::string>& names, const Study& s, OutputLayout* L) {
+  std::size_t vpp = 1;
+  for (const std::string& t : names) {
+    const int i = [&] {
+      for (std::size_t k = 0; k < L->trailing.size(); ++k)
+        if (L->trailing[k].name == t) return static_cast<int>(k);
+      return -1;
+    }();
+    if (i >= 0) {
+      vpp *= L->trailing[i].size;
+      continue;
+    }
+    for (const TrailingEntry& e : kTrailing) {
+      if (e.name == t) L->trailing.push_back(trailing_dimension(e, s));
+    }
+    vpp *= L->trailing.back().size;
+  }
+  return vpp;
+}
+
+}  // namespace
+
+std::span<const OutputEntry> output_catalogue() { return kOutputs; }
+std::span<const TrailingEntry> trailing_catalogue() { return kTrailing; }
+
+const std::set<std::string>& reserved_output_names() {
+  static const std::set<std::string> names = [] {
+    // The writer's row mask, and cc_iterations (refused as an axis name since the first
+    // IK studies, kept so that no study that failed before loads now).
+    std::set<std::string> out = {"done", "cc_iterations"};
+    for (const OutputEntry& e : kOutputs)
+      if (e.reserved) out.insert(e.name);
+    for (const TrailingEntry& t : kTrailing) out.insert(t.name);
+    return out;
+  }();
+  return names;
+}
+
+OutputLayout output_layout(const Study& s) {
+  OutputLayout L;
+  const OutputContext ctx = context(s);
+  const std::string frame = s.ik.frame == IkFrame::tip ? "tip" : "end ring n";
+  auto add = [&](std::string name, ValueType type, std::vector<std::string> trailing, std::string units,
+                 std::string long_name) -> OutputVariable& {
+    OutputVariable v;
+    v.name = std::move(name);
+    v.type = type;
+    v.values_per_point = need_trailing(trailing, s, &L);
+    v.trailing = std::move(trailing);
+    v.units = std::move(units);
+    v.long_name = std::move(long_name);
+    L.variables.push_back(std::move(v));
+    return L.variables.back();
+  };
+  for (const OutputEntry& e : kOutputs) {
+    if (e.kind != s.kind || (e.enabled && !e.enabled(ctx))) continue;
+    std::string long_name = e.long_name;
+    if (const std::size_t at = long_name.find("{frame}"); at != std::string::npos) long_name.replace(at, 7, frame);
+    OutputVariable& v = add(e.name, e.type, split(e.trailing), e.units, long_name);
+    if (e.flags == OutputFlags::status) {
+      v.flag_values = {0, 1, 2, 3};
+      v.flag_meanings = flag_meanings(s.kind);
+    } else if (e.flags == OutputFlags::stability) {
+      v.flag_values = {0, 1};
+      v.flag_meanings = "unstable stable";
+    }
+  }
+  // One variable per zipped parameter after the first of its axis.
+  for (const GridAxis& a : s.axes) {
+    for (std::size_t m = 1; m < a.params.size(); ++m) {
+      const Parameter& p = a.params[m];
+      add(p.name, ValueType::f64, {}, p.units, p.long_name + " (zipped with " + a.name + ")");
+    }
+  }
+  return L;
+}
+
+void bind_output_slots(const OutputLayout& layout, OutputSlots* slots) {
+  // By name over both kinds (a name has one slot): a slot is -1 unless the layout has it.
+  for (const OutputEntry& e : kOutputs) slots->*e.slot = layout.index(e.name);
+}
+
+}  // namespace vcmap::grid

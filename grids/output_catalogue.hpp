@@ -1,0 +1,86 @@
+// The output catalogue: every output variable of a study, declared once.
+//
+// Each entry (grids/output_catalogue.cpp, kOutputs) gives the study kind, name, value
+// type, trailing dimensions, units, long_name, when the study stores it and the engine
+// column slot the point code fills. Derived from it:
+//
+//   * output_layout()          the variables of a study, in catalogue order (declared in
+//                              engine.hpp, defined here),
+//   * bind_output_slots()      the engine's column indices (Engine::Columns),
+//   * reserved_output_names()  the names an axis must not take (grids/study.cpp).
+//
+// Adding an output is one kOutputs entry (and, for a new slot, one OutputSlots field)
+// plus the code that fills it in the engine.
+#pragma once
+
+#include <set>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "grids/engine.hpp"
+#include "grids/study.hpp"
+
+namespace vcmap::grid {
+
+/// The engine's column of each output: its index in the layout, -1 when not stored.
+struct OutputSlots {
+  int status = -1, iterations = -1, integrations = -1, residual = -1;
+  int tip = -1, tip_rot = -1, ring_pos = -1, ring_rot = -1, shape = -1, rods = -1;
+  int cc_tip = -1, cc_rot = -1, cc_shape = -1;
+  int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
+  int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
+  // IK studies
+  int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
+  int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
+      cc_rods = -1, cmd_pos_err = -1, cmd_rot_err = -1;
+};
+
+/// What decides whether a study stores an output.
+struct OutputContext {
+  const OutputSelection& selection;
+  bool orientation;  ///< IK: full-pose targets
+  bool feed_free;    ///< IK: the feed is an unknown (no fixed value, no axis)
+  bool phi_free;     ///< IK: the base rotation is an unknown
+};
+
+/// CF flag attributes of an output.
+enum class OutputFlags {
+  none,
+  status,     ///< flag_values 0..3, flag_meanings the status names of the study kind
+  stability,  ///< flag_values 0, 1: "unstable stable"
+};
+
+/// One output variable.
+struct OutputEntry {
+  StudyKind kind;
+  const char* name;
+  ValueType type;
+  const char* trailing;   ///< trailing dimension names, space-separated ("" = scalar)
+  const char* units;      ///< UDUNITS ("1" dimensionless, "" for flags)
+  const char* long_name;  ///< "{frame}": the IK frame ("tip" or "end ring n")
+  bool (*enabled)(const OutputContext&);  ///< nullptr: always stored
+  int OutputSlots::*slot;                 ///< the engine column it fills
+  OutputFlags flags = OutputFlags::none;
+  /// Also an axis name clash when not stored (false: the IK's free feed / base rotation,
+  /// which check_ik refuses as axis names only when they are outputs).
+  bool reserved = true;
+};
+
+/// A trailing dimension: its name; the layout builds its coordinates for the study.
+struct TrailingEntry {
+  const char* name;
+  const char* long_name;
+};
+
+std::span<const OutputEntry> output_catalogue();
+std::span<const TrailingEntry> trailing_catalogue();
+
+/// Sets every slot to the index of its output in `layout` (-1 if not stored).
+void bind_output_slots(const OutputLayout& layout, OutputSlots* slots);
+
+/// Names an axis must not take: every output of either kind (but the free IK feed and
+/// base rotation), every trailing dimension, the writer's done mask, and cc_iterations.
+const std::set<std::string>& reserved_output_names();
+
+}  // namespace vcmap::grid
