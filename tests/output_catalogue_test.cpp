@@ -2,7 +2,6 @@
 // and the engine's column slots all derive from the one table.
 #include <gtest/gtest.h>
 
-#include <map>
 #include <set>
 #include <string>
 
@@ -136,13 +135,13 @@ TEST(OutputCatalogue, SlotsBindByName) {
     const OutputLayout L = output_layout(s);
     OutputSlots slots;
     bind_output_slots(L, &slots);
-    std::map<const int OutputSlots::*, std::string> slot_name;
     for (const OutputEntry& e : output_catalogue()) {
       SCOPED_TRACE(e.name);
       EXPECT_EQ(slots.*e.slot, L.index(e.name));
       // One slot per name (FK and IK entries of one name share it).
-      auto [it, fresh] = slot_name.emplace(e.slot, e.name);
-      if (!fresh) EXPECT_EQ(it->second, e.name);
+      for (const OutputEntry& f : output_catalogue()) {
+        if (f.slot == e.slot) EXPECT_EQ(std::string(f.name), e.name);
+      }
     }
   }
 }
