@@ -195,6 +195,54 @@ struct Engine::Worker {
   std::size_t iws_design = kNone;
 };
 
+namespace {
+
+/// The loads an axis sets by magnitude and/or direction angles (Plan: Engine::LoadPlan),
+/// one plan per load, starting from the fixed load of the study's conditions.
+template <typename Plan>
+std::vector<Plan> plan_loads(const Study& study, int segments) {
+  std::vector<Plan> plans;
+  for (std::size_t a = 0; a < study.axes.size(); ++a) {
+    const GridAxis& ax = study.axes[a];
+    for (std::size_t m = 0; m < ax.params.size(); ++m) {
+      const Parameter& p = ax.params[m];
+      const LoadPart part = parameter_family(p.target).load_part;
+      if (part == LoadPart::none || part == LoadPart::component) continue;
+      auto it = std::find_if(plans.begin(), plans.end(), [&](const Plan& l) {
+        return l.kind == p.load && l.ring == p.segment;
+      });
+      if (it == plans.end()) {
+        Plan l;
+        l.kind = p.load;
+        l.ring = p.segment;
+        Loads fixed = study.conditions.loads;
+        size_ring_loads(fixed, l.kind, segments);
+        const Eigen::Vector3d v = load_vector(fixed, l.kind, l.ring);
+        l.mag0 = v.norm();
+        l.dir0 = l.mag0 > 0 ? Eigen::Vector3d(v / l.mag0) : Eigen::Vector3d::UnitY();
+        plans.push_back(l);
+        it = std::prev(plans.end());
+      }
+      const int ai = static_cast<int>(a), mi = static_cast<int>(m);
+      if (part == LoadPart::magnitude) {
+        it->mag_axis = ai, it->mag_param = mi;
+        it->dir0 = p.direction;
+      } else if (part == LoadPart::polar) {
+        it->polar_axis = ai, it->polar_param = mi;
+      } else {
+        it->az_axis = ai, it->az_param = mi;
+      }
+    }
+  }
+  for (Plan& l : plans) {
+    l.polar0 = std::acos(std::clamp(l.dir0.z(), -1.0, 1.0));
+    l.az0 = std::atan2(l.dir0.y(), l.dir0.x());
+  }
+  return plans;
+}
+
+}  // namespace
+
 Engine::Engine(Study study)
     : study_(std::move(study)), layout_(output_layout(study_)), base_robot_(study_.robot, study_.robot_source),
       cols_(std::make_unique<Columns>()) {
@@ -214,45 +262,7 @@ Engine::Engine(Study study)
   fk_outputs_.shape_samples = samples_;
   fk_outputs_.assumption3 = study_.outputs.assumption3;
 
-  // Loads given by magnitude and direction angles.
-  for (std::size_t a = 0; a < study_.axes.size(); ++a) {
-    const GridAxis& ax = study_.axes[a];
-    for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const Parameter& p = ax.params[m];
-      const LoadPart part = parameter_family(p.target).load_part;
-      if (part == LoadPart::none || part == LoadPart::component) continue;
-      auto it = std::find_if(load_plans_.begin(), load_plans_.end(), [&](const LoadPlan& l) {
-        return l.kind == p.load && l.ring == p.segment;
-      });
-      if (it == load_plans_.end()) {
-        LoadPlan l;
-        l.kind = p.load;
-        l.ring = p.segment;
-        Loads fixed = study_.conditions.loads;
-        const int n = base_robot_.num_segments();
-        if (fixed.ring_force.empty()) fixed.ring_force.assign(n, Eigen::Vector3d::Zero());
-        if (fixed.ring_moment.empty()) fixed.ring_moment.assign(n, Eigen::Vector3d::Zero());
-        const Eigen::Vector3d v = load_vector(fixed, l.kind, l.ring);
-        l.mag0 = v.norm();
-        l.dir0 = l.mag0 > 0 ? Eigen::Vector3d(v / l.mag0) : Eigen::Vector3d::UnitY();
-        load_plans_.push_back(l);
-        it = std::prev(load_plans_.end());
-      }
-      const int ai = static_cast<int>(a), mi = static_cast<int>(m);
-      if (part == LoadPart::magnitude) {
-        it->mag_axis = ai, it->mag_param = mi;
-        it->dir0 = p.direction;
-      } else if (part == LoadPart::polar) {
-        it->polar_axis = ai, it->polar_param = mi;
-      } else {
-        it->az_axis = ai, it->az_param = mi;
-      }
-    }
-  }
-  for (LoadPlan& l : load_plans_) {
-    l.polar0 = std::acos(std::clamp(l.dir0.z(), -1.0, 1.0));
-    l.az0 = std::atan2(l.dir0.y(), l.dir0.x());
-  }
+  load_plans_ = plan_loads<LoadPlan>(study_, base_robot_.num_segments());
 
   // Design combinations: mixed radix over the axes with a design parameter.
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
