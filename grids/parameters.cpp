@@ -200,7 +200,8 @@ constexpr Role kListedRoles[] = {Role::operating, Role::load, Role::design};
 
 // ---- Patterns -------------------------------------------------------------------------
 
-/// Parses a 1-based number written without leading zeros ("12"); nullopt otherwise.
+/// Parses an index as the loader always has: an int (from_chars, so "-1" too, which then
+/// names a segment that does not exist) without a leading zero; nullopt otherwise.
 std::optional<int> number(std::string_view digits) {
   if (digits.empty() || digits.front() == '0') return std::nullopt;
   int v = 0;
