@@ -253,12 +253,16 @@ bool match(std::string_view pattern, std::string_view name, Indices* out) {
 }
 
 /// `text` with every "{key}" replaced by `value`.
-std::string replace(std::string text, std::string_view key, std::string_view value) {
-  const std::string k = "{" + std::string(key) + "}";
-  for (std::size_t at = text.find(k); at != std::string::npos; at = text.find(k, at + value.size())) {
-    text.replace(at, k.size(), value);
+std::string replace(const std::string& text, std::string_view key, std::string_view value) {
+  std::string k(1, '{');
+  k.append(key).push_back('}');
+  std::string out;
+  std::size_t from = 0;
+  for (std::size_t at = text.find(k); at != std::string::npos; at = text.find(k, from)) {
+    out.append(text, from, at - from).append(value);
+    from = at + k.size();
   }
-  return text;
+  return out.append(text, from, std::string::npos);
 }
 
 /// The pattern of `f` for load `l` ({load} replaced); the pattern itself if not a load.
