@@ -22,6 +22,7 @@
 #include "core/ik.hpp"
 #include "core/lumped_rod.hpp"
 #include "core/stiffness.hpp"
+#include "grids/output_catalogue.hpp"
 #include "grids/row_queue.hpp"
 
 namespace vcmap::grid {
@@ -30,24 +31,6 @@ namespace {
 
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-/// CF flag_values / flag_meanings of a status-like variable.
-void set_flags(Variable* v, std::vector<std::uint8_t> values, std::string meanings) {
-  v->extra_attrs.emplace_back("flag_values", std::move(values));
-  v->extra_attrs.emplace_back("flag_meanings", std::move(meanings));
-}
-
-Eigen::Vector3d& load_ref(Loads& L, LoadKind kind, int ring) {
-  switch (kind) {
-    case LoadKind::tip_force: return L.tip_force;
-    case LoadKind::tip_moment: return L.tip_moment;
-    case LoadKind::ring_force: return L.ring_force[ring];
-    case LoadKind::ring_moment: return L.ring_moment[ring];
-    case LoadKind::distributed_force: return L.distributed_force;
-    case LoadKind::distributed_moment: return L.distributed_moment;
-  }
-  return L.tip_force;
-}
 
 /// The conditions ramped by lambda in [0, 1] from the straight, unloaded state.
 ResolvedConditions ramped(const ResolvedConditions& rc, double lambda) {
@@ -111,219 +94,7 @@ std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& 
   return s.empty() ? std::string("none") : s;
 }
 
-StudySchema output_layout(const Study& s) {
-  StudySchema L;
-  for (const GridAxis& a : s.axes) {
-    Axis ax;
-    ax.name = a.name;
-    ax.values = a.values.front();
-    ax.units = a.params.front().units;
-    ax.long_name = a.params.front().long_name;
-    if (a.zipped()) {
-      ax.long_name += " (zipped with";
-      for (std::size_t m = 1; m < a.params.size(); ++m) ax.long_name += " " + a.params[m].name;
-      ax.long_name += ")";
-    }
-    L.axes.push_back(std::move(ax));
-  }
-  const OutputSelection& o = s.outputs;
-  const int n = static_cast<int>(s.robot.segments.size());
-  auto dim = [&](const std::string& name) -> const TrailingDim* {
-    for (const TrailingDim& d : L.trailing)
-      if (d.name == name) return &d;
-    return nullptr;
-  };
-  auto need = [&](const std::string& name) {
-    if (dim(name)) return;
-    TrailingDim d;
-    d.name = name;
-    if (name == "xyz") {
-      d.labels = {"x", "y", "z"};
-      d.long_name = "world frame component";
-    } else if (name == "body_axis") {
-      d.labels = {"x_b", "y_b", "z_b"};
-      d.long_name = "body frame axis (column of the rotation matrix)";
-    } else if (name == "ring") {
-      for (int i = 1; i <= n; ++i) d.coords.push_back(i);
-      d.units = "1";
-      d.long_name = "ring number (end ring of segment i)";
-    } else if (name == "sample") {
-      const int K = o.shape_samples;
-      for (int k = 0; k < K; ++k) d.coords.push_back(static_cast<double>(k) / (K - 1));
-      d.units = "1";
-      d.long_name = "normalised arc length s / (l + sum L_i + L_ee)";
-    } else if (name == "rod") {
-      for (int i = 0; i < n; ++i)
-        for (std::size_t j = 0; j < s.robot.segments[i].rods.size(); ++j)
-          d.labels.push_back("seg" + std::to_string(i + 1) + "_rod" + std::to_string(j + 1));
-      d.long_name = "backbone rod (segment, rod)";
-    } else if (name == "segment") {
-      for (int i = 1; i <= n; ++i) d.coords.push_back(i);
-      d.units = "1";
-      d.long_name = "segment number";
-    } else if (name == "twist") {
-      d.labels = {"dp_x", "dp_y", "dp_z", "dtheta_x", "dtheta_y", "dtheta_z"};
-      d.long_name = "tip displacement and small rotation, world frame (rows of C)";
-    } else if (name == "wrench") {
-      d.labels = {"F_x", "F_y", "F_z", "M_x", "M_y", "M_z"};
-      d.long_name = "tip force and moment, world frame (columns of C)";
-    }
-    d.size = d.labels.empty() ? d.coords.size() : d.labels.size();
-    L.trailing.push_back(std::move(d));
-  };
-  auto var = [&](std::string name, ValueType type, std::vector<std::string> trailing,
-                 std::string units, std::string long_name) {
-    Variable v;
-    v.name = std::move(name);
-    v.type = type;
-    for (const std::string& t : trailing) need(t);
-    v.trailing = std::move(trailing);
-    v.units = std::move(units);
-    v.long_name = std::move(long_name);
-    L.variables.push_back(std::move(v));
-    return &L.variables.back();
-  };
-  auto zipped = [&] {
-    for (const GridAxis& a : s.axes) {
-      for (std::size_t m = 1; m < a.params.size(); ++m) {
-        const Parameter& p = a.params[m];
-        var(p.name, ValueType::f64, {}, p.units, p.long_name + " (zipped with " + a.name + ")");
-      }
-    }
-  };
-  auto flags = [](StudyKind kind) {
-    std::string m;
-    for (int k = 0; k < 4; ++k) m += std::string(k ? " " : "") + status_name(kind, k);
-    return m;
-  };
-  if (s.kind == StudyKind::ik) {
-    // Which of feed and base rotation the IK solves for (free: no fixed value, no axis).
-    bool feed_free = !s.ik.feed, phi_free = !s.ik.base_rotation;
-    for (const GridAxis& a : s.axes)
-      for (const Parameter& p : a.params) {
-        if (p.target == Target::feed) feed_free = false;
-        if (p.target == Target::base_rotation) phi_free = false;
-      }
-    const bool orient = s.ik.orientation;
-    const std::string frame = s.ik.frame == IkFrame::tip ? "tip" : "end ring n";
-    Variable* st = var("status", ValueType::u8, {}, "", "status of the VC inverse kinematics (reachability)");
-    set_flags(st, {0, 1, 2, 3}, flags(StudyKind::ik));
-    if (o.solver) {
-      var("iterations", ValueType::i32, {}, "1", "VC IK iterations (all attempts at the point)");
-      var("integrations", ValueType::i32, {}, "1", "ODE integrations of the VC IK (all attempts at the point)");
-      var("residual", ValueType::f64, {}, "1", "final scaled residual of the VC IK, max norm");
-    }
-    var("position_error", ValueType::f64, {}, "m",
-        "VC IK: distance of the reached " + frame + " from the target (closest pose when unreachable)");
-    if (orient) {
-      var("rotation_error", ValueType::f64, {}, "rad", "VC IK: angle between the reached and the target orientation");
-    }
-    if (o.actuation) {
-      var("theta", ValueType::f64, {"segment"}, "rad", "VC IK: bending angle theta_i");
-      var("delta", ValueType::f64, {"segment"}, "rad", "VC IK: bending direction delta_i");
-      if (feed_free) var("feed", ValueType::f64, {}, "m", "VC IK: stem feed l");
-      if (phi_free) var("base_rotation", ValueType::f64, {}, "rad", "VC IK: base rotation phi");
-    }
-    if (o.rod_displacements) {
-      var("rod_displacement", ValueType::f64, {"rod"}, "m", "VC IK: rod displacement q = Q alpha (negative = pulled)");
-    }
-    if (o.tip) var("reached_position", ValueType::f64, {"xyz"}, "m", "VC IK: reached " + frame + " position, world frame");
-    if (o.tip_rotation) {
-      var("reached_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC IK: reached " + frame + " rotation matrix");
-    }
-    if (o.cc) {
-      Variable* cs = var("cc_status", ValueType::u8, {}, "", "status of the CC inverse kinematics");
-      set_flags(cs, {0, 1, 2, 3}, flags(StudyKind::ik));
-      var("cc_position_error", ValueType::f64, {}, "m", "CC IK: distance of the CC " + frame + " from the target");
-      if (orient) var("cc_rotation_error", ValueType::f64, {}, "rad", "CC IK: orientation error of the CC pose");
-      if (o.actuation) {
-        var("cc_theta", ValueType::f64, {"segment"}, "rad", "CC IK: bending angle theta_i");
-        var("cc_delta", ValueType::f64, {"segment"}, "rad", "CC IK: bending direction delta_i");
-        if (feed_free) var("cc_feed", ValueType::f64, {}, "m", "CC IK: stem feed l");
-        if (phi_free) var("cc_base_rotation", ValueType::f64, {}, "rad", "CC IK: base rotation phi");
-      }
-      if (o.rod_displacements) {
-        var("cc_rod_displacement", ValueType::f64, {"rod"}, "m", "CC IK: rod displacement q = Q alpha");
-      }
-    }
-    if (o.stiffness) {
-      var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
-          "VC tip compliance at the IK actuation, world frame (blocks in m/N, m/(N m), rad/N, rad/(N m))");
-      var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-          "VC directional stiffness k_a = 1/C_aa at the IK actuation");
-      Variable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict at the IK actuation");
-      set_flags(sv, {0, 1}, "unstable stable");
-      var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
-          "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
-    }
-    if (o.cc_command) {
-      var("cc_command_position_error", ValueType::f64, {}, "m",
-          "VC robot commanded with the CC IK actuation: distance of its " + frame + " from the target");
-      if (orient) {
-        var("cc_command_rotation_error", ValueType::f64, {}, "rad",
-            "VC robot commanded with the CC IK actuation: orientation error");
-      }
-    }
-    zipped();
-    return L;
-  }
-  Variable* st = var("status", ValueType::u8, {}, "", "solver status of the VC forward kinematics");
-  set_flags(st, {0, 1, 2, 3}, flags(StudyKind::fk));
-  if (o.solver) {
-    var("iterations", ValueType::i32, {}, "1", "solver iterations (all attempts at the point)");
-    var("integrations", ValueType::i32, {}, "1", "ODE integrations (all attempts at the point)");
-    var("residual", ValueType::f64, {}, "1", "final scaled residual, max norm");
-  }
-  if (o.tip) var("tip_position", ValueType::f64, {"xyz"}, "m", "VC tip position (end-effector tip), world frame");
-  if (o.tip_rotation) {
-    var("tip_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "VC tip rotation matrix R_WT");
-  }
-  if (o.rings) {
-    var("ring_position", ValueType::f64, {"ring", "xyz"}, "m", "VC end-ring positions, world frame");
-    var("ring_rotation", ValueType::f64, {"ring", "xyz", "body_axis"}, "1", "VC end-ring rotation matrices");
-  }
-  if (o.shape_samples > 0) {
-    var("shape", ValueType::f64, {"sample", "xyz"}, "m", "VC backbone shape at normalised arc lengths");
-  }
-  if (o.rod_displacements) {
-    var("rod_displacement", ValueType::f64, {"rod"}, "m", "rod displacement q = Q alpha (negative = pulled)");
-  }
-  if (o.cc) {
-    var("cc_tip_position", ValueType::f64, {"xyz"}, "m", "CC tip position, world frame");
-    if (o.tip_rotation) var("cc_tip_rotation", ValueType::f64, {"xyz", "body_axis"}, "1", "CC tip rotation matrix");
-    if (o.shape_samples > 0) {
-      var("cc_shape", ValueType::f64, {"sample", "xyz"}, "m", "CC backbone shape at normalised arc lengths");
-    }
-  }
-  if (o.discrepancy) {
-    var("tip_discrepancy", ValueType::f64, {}, "m", "CC-vs-VC tip position distance");
-    var("tip_angle_discrepancy", ValueType::f64, {}, "rad", "CC-vs-VC tip orientation angle");
-    var("shape_discrepancy", ValueType::f64, {}, "m",
-        "CC-vs-VC max shape distance over normalised arc length");
-  }
-  if (o.assumption3) {
-    var("assumption3_error", ValueType::f64, {}, "1", "assumption-3 error, max over arc length");
-  }
-  if (o.stiffness) {
-    var("compliance", ValueType::f64, {"twist", "wrench"}, "SI",
-        "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
-        "(blocks in m/N, m/(N m), rad/N, rad/(N m))");
-    var("directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-        "VC directional stiffness k_a = 1/C_aa (inf along a rigid direction)");
-    Variable* sv = var("stable", ValueType::u8, {}, "", "VC elastic stability verdict");
-    set_flags(sv, {0, 1}, "unstable stable");
-    var("min_stiffness_eigenvalue", ValueType::f64, {}, "1",
-        "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)");
-  }
-  if (o.lumped) {
-    var("lumped_directional_stiffness", ValueType::f64, {"xyz"}, "N/m",
-        "lumped-rod directional stiffness k_a = 1/C_aa (rod of m K_B, m K_E at the VC tip orientation)");
-    var("lumped_couple_error", ValueType::f64, {}, "rad",
-        "lumped rod: tip orientation error of the matched actuation couple");
-  }
-  zipped();
-  return L;
-}
+// output_layout(): grids/output_catalogue.cpp.
 
 std::size_t expected_output_bytes(const Study& study, const StudySchema& layout) {
   std::size_t b = study.point_count() * layout.bytes_per_point();
@@ -342,16 +113,9 @@ void RowResult::reset(const StudySchema& layout) {
 
 // ---- Engine internals ----------------------------------------------------------------
 
-struct Engine::Columns {
-  int status = -1, iterations = -1, integrations = -1, residual = -1;
-  int tip = -1, tip_rot = -1, ring_pos = -1, ring_rot = -1, shape = -1, rods = -1;
-  int cc_tip = -1, cc_rot = -1, cc_shape = -1;
-  int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
-  int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
-  // IK studies
-  int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
-  int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
-      cc_rods = -1, cmd_pos_err = -1, cmd_rot_err = -1;
+/// The layout index of every output the point code fills (grids/output_catalogue.hpp),
+/// and of the zipped parameters.
+struct Engine::Columns : OutputSlots {
   struct Zip {
     int var, axis, param;
   };
@@ -390,52 +154,60 @@ struct Engine::Worker {
   std::size_t iws_design = kNone;
 };
 
+namespace {
+
+/// The loads an axis sets by magnitude and/or direction angles (Plan: Engine::LoadPlan),
+/// one plan per load, starting from the fixed load of the study's conditions.
+template <typename Plan>
+std::vector<Plan> plan_loads(const Study& study, int segments) {
+  std::vector<Plan> plans;
+  for (std::size_t a = 0; a < study.axes.size(); ++a) {
+    const GridAxis& ax = study.axes[a];
+    for (std::size_t m = 0; m < ax.params.size(); ++m) {
+      const Parameter& p = ax.params[m];
+      const LoadPart part = parameter_family(p.target).load_part;
+      if (part == LoadPart::none || part == LoadPart::component) continue;
+      auto it = std::find_if(plans.begin(), plans.end(), [&](const Plan& l) {
+        return l.kind == p.load && l.ring == p.segment;
+      });
+      if (it == plans.end()) {
+        Plan l;
+        l.kind = p.load;
+        l.ring = p.segment;
+        Loads fixed = study.conditions.loads;
+        size_ring_loads(fixed, l.kind, segments);
+        const Eigen::Vector3d v = load_vector(fixed, l.kind, l.ring);
+        l.mag0 = v.norm();
+        l.dir0 = l.mag0 > 0 ? Eigen::Vector3d(v / l.mag0) : Eigen::Vector3d::UnitY();
+        plans.push_back(l);
+        it = std::prev(plans.end());
+      }
+      const int ai = static_cast<int>(a), mi = static_cast<int>(m);
+      if (part == LoadPart::magnitude) {
+        it->mag_axis = ai, it->mag_param = mi;
+        it->dir0 = p.direction;
+      } else if (part == LoadPart::polar) {
+        it->polar_axis = ai, it->polar_param = mi;
+      } else {
+        it->az_axis = ai, it->az_param = mi;
+      }
+    }
+  }
+  for (Plan& l : plans) {
+    l.polar0 = std::acos(std::clamp(l.dir0.z(), -1.0, 1.0));
+    l.az0 = std::atan2(l.dir0.y(), l.dir0.x());
+  }
+  return plans;
+}
+
+}  // namespace
+
 Engine::Engine(Study study)
     : study_(std::move(study)), layout_(output_layout(study_)), base_robot_(study_.robot, study_.robot_source),
       cols_(std::make_unique<Columns>()) {
   if (study_.axes.empty()) throw InputError(study_.source + ": a study needs at least one axis");
   Columns& c = *cols_;
-  c.status = layout_.index("status");
-  c.iterations = layout_.index("iterations");
-  c.integrations = layout_.index("integrations");
-  c.residual = layout_.index("residual");
-  c.tip = layout_.index("tip_position");
-  c.tip_rot = layout_.index("tip_rotation");
-  c.ring_pos = layout_.index("ring_position");
-  c.ring_rot = layout_.index("ring_rotation");
-  c.shape = layout_.index("shape");
-  c.rods = layout_.index("rod_displacement");
-  c.cc_tip = layout_.index("cc_tip_position");
-  c.cc_rot = layout_.index("cc_tip_rotation");
-  c.cc_shape = layout_.index("cc_shape");
-  c.d_pos = layout_.index("tip_discrepancy");
-  c.d_ang = layout_.index("tip_angle_discrepancy");
-  c.d_shape = layout_.index("shape_discrepancy");
-  c.a3 = layout_.index("assumption3_error");
-  c.compliance = layout_.index("compliance");
-  c.k_dir = layout_.index("directional_stiffness");
-  c.stable = layout_.index("stable");
-  c.min_eig = layout_.index("min_stiffness_eigenvalue");
-  c.lumped_k = layout_.index("lumped_directional_stiffness");
-  c.lumped_err = layout_.index("lumped_couple_error");
-  c.pos_err = layout_.index("position_error");
-  c.rot_err = layout_.index("rotation_error");
-  c.theta = layout_.index("theta");
-  c.delta = layout_.index("delta");
-  c.feed = layout_.index("feed");
-  c.phi = layout_.index("base_rotation");
-  c.reached = layout_.index("reached_position");
-  c.reached_rot = layout_.index("reached_rotation");
-  c.cc_status = layout_.index("cc_status");
-  c.cc_pos_err = layout_.index("cc_position_error");
-  c.cc_rot_err = layout_.index("cc_rotation_error");
-  c.cc_theta = layout_.index("cc_theta");
-  c.cc_delta = layout_.index("cc_delta");
-  c.cc_feed = layout_.index("cc_feed");
-  c.cc_phi = layout_.index("cc_base_rotation");
-  c.cc_rods = layout_.index("cc_rod_displacement");
-  c.cmd_pos_err = layout_.index("cc_command_position_error");
-  c.cmd_rot_err = layout_.index("cc_command_rotation_error");
+  bind_output_slots(layout_, &c);
   for (const Variable& v : layout_.variables) c.vpp.push_back(layout_.values_per_point(v));
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
@@ -449,47 +221,7 @@ Engine::Engine(Study study)
   fk_outputs_.shape_samples = samples_;
   fk_outputs_.assumption3 = study_.outputs.assumption3;
 
-  // Loads given by magnitude and direction angles.
-  for (std::size_t a = 0; a < study_.axes.size(); ++a) {
-    const GridAxis& ax = study_.axes[a];
-    for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const Parameter& p = ax.params[m];
-      if (p.target != Target::load_magnitude && p.target != Target::load_polar &&
-          p.target != Target::load_azimuth) {
-        continue;
-      }
-      auto it = std::find_if(load_plans_.begin(), load_plans_.end(), [&](const LoadPlan& l) {
-        return l.kind == p.load && l.ring == p.segment;
-      });
-      if (it == load_plans_.end()) {
-        LoadPlan l;
-        l.kind = p.load;
-        l.ring = p.segment;
-        Loads fixed = study_.conditions.loads;
-        const int n = base_robot_.num_segments();
-        if (fixed.ring_force.empty()) fixed.ring_force.assign(n, Eigen::Vector3d::Zero());
-        if (fixed.ring_moment.empty()) fixed.ring_moment.assign(n, Eigen::Vector3d::Zero());
-        const Eigen::Vector3d v = load_ref(fixed, l.kind, l.ring);
-        l.mag0 = v.norm();
-        l.dir0 = l.mag0 > 0 ? Eigen::Vector3d(v / l.mag0) : Eigen::Vector3d::UnitY();
-        load_plans_.push_back(l);
-        it = std::prev(load_plans_.end());
-      }
-      const int ai = static_cast<int>(a), mi = static_cast<int>(m);
-      if (p.target == Target::load_magnitude) {
-        it->mag_axis = ai, it->mag_param = mi;
-        it->dir0 = p.direction;
-      } else if (p.target == Target::load_polar) {
-        it->polar_axis = ai, it->polar_param = mi;
-      } else {
-        it->az_axis = ai, it->az_param = mi;
-      }
-    }
-  }
-  for (LoadPlan& l : load_plans_) {
-    l.polar0 = std::acos(std::clamp(l.dir0.z(), -1.0, 1.0));
-    l.az0 = std::atan2(l.dir0.y(), l.dir0.x());
-  }
+  load_plans_ = plan_loads<LoadPlan>(study_, base_robot_.num_segments());
 
   // Design combinations: mixed radix over the axes with a design parameter.
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
@@ -530,91 +262,36 @@ std::size_t Engine::design_index(const std::vector<std::size_t>& idx) const {
 
 RobotSpec Engine::design_spec(const std::vector<std::size_t>& idx) const {
   RobotSpec spec = study_.robot;
-  const int n = static_cast<int>(spec.segments.size());
-  std::optional<double> rel_rod;
-  for (int a : design_axes_) {
-    const GridAxis& ax = study_.axes[a];
-    for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const Parameter& p = ax.params[m];
-      const double v = ax.values[m][idx[a]];
-      const int first = p.segment >= 0 ? p.segment : 0;
-      const int last = p.segment >= 0 ? p.segment : n - 1;
-      switch (p.target) {
-        case Target::segment_length:
-          spec.segments[p.segment].length = v;
-          break;
-        case Target::rod_total_length:
-          if (p.segment >= 0) {
-            spec.segments[p.segment].rod_total_length = v;
-          } else {
-            const double shift = v - study_.robot.segments[0].rod_total_length;
-            for (int i = 0; i < n; ++i) {
-              spec.segments[i].rod_total_length = study_.robot.segments[i].rod_total_length + shift;
-            }
-          }
-          break;
-        case Target::rod_diameter:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.diameter = v;
-          break;
-        case Target::pitch_radius:
-          for (int i = first; i <= last; ++i)
-            for (RodSpec& r : spec.segments[i].rods) r.pitch_radius = v;
-          break;
-        case Target::youngs_modulus:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.E = v;
-          break;
-        case Target::poisson_ratio:
-          for (int i = first; i <= last; ++i) spec.segments[i].material.nu = v;
-          break;
-        case Target::stem_stiffness:
-          spec.stem.bending_stiffness = v;
-          break;
-        case Target::stem_stiffness_rel_rod:
-          rel_rod = v;
-          break;
-        case Target::end_effector_length:
-          spec.end_effector_length = v;
-          break;
-        default:
-          break;
+  // Each design parameter through its registry family; those that depend on other design
+  // values (stem_stiffness_rel_rod) afterwards.
+  for (const bool late : {false, true}) {
+    for (int a : design_axes_) {
+      const GridAxis& ax = study_.axes[a];
+      for (std::size_t m = 0; m < ax.params.size(); ++m) {
+        const Parameter& p = ax.params[m];
+        const ParameterFamily& f = parameter_family(p.target);
+        if (f.set_design && f.after_other_designs == late) f.set_design(p, ax.values[m][idx[a]], study_.robot, &spec);
       }
     }
-  }
-  if (rel_rod) {
-    // K_C relative to EI of one rod of segment 1 at this point's diameter and E.
-    spec.stem.bending_stiffness = *rel_rod * spec.segments[0].material.E * spec.segments[0].material.inertia();
   }
   return spec;
 }
 
 void Engine::apply_conditions(const Robot& robot, const std::vector<std::size_t>& idx,
                               Conditions* c) const {
-  const int n = robot.num_segments();
-  Loads& L = c->loads;
-  std::vector<std::pair<const Parameter*, double>> rod_axes;
+  // Actuation, operating conditions and load components through their registry families.
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 0; m < ax.params.size(); ++m) {
       const Parameter& p = ax.params[m];
-      const double v = ax.values[m][idx[a]];
-      switch (p.target) {
-        case Target::theta: c->actuation.theta[p.segment] = v; break;
-        case Target::delta: c->actuation.delta[p.segment] = v; break;
-        case Target::rod_displacement: rod_axes.emplace_back(&p, v); break;
-        case Target::feed: c->feed = v; break;
-        case Target::base_rotation: c->base_rotation = v; break;
-        case Target::load_component:
-          if (p.load == LoadKind::ring_force && L.ring_force.empty()) L.ring_force.assign(n, Eigen::Vector3d::Zero());
-          if (p.load == LoadKind::ring_moment && L.ring_moment.empty()) L.ring_moment.assign(n, Eigen::Vector3d::Zero());
-          load_ref(L, p.load, p.segment)[p.component] = v;
-          break;
-        default: break;  // design parameters and loads by magnitude/direction
-      }
+      const ParameterFamily& f = parameter_family(p.target);
+      if (f.set_condition) f.set_condition(robot, p, ax.values[m][idx[a]], c);
     }
   }
+  // Loads by magnitude and direction angles.
+  Loads& L = c->loads;
   for (const LoadPlan& l : load_plans_) {
-    if (l.kind == LoadKind::ring_force && L.ring_force.empty()) L.ring_force.assign(n, Eigen::Vector3d::Zero());
-    if (l.kind == LoadKind::ring_moment && L.ring_moment.empty()) L.ring_moment.assign(n, Eigen::Vector3d::Zero());
+    size_ring_loads(L, l.kind, robot.num_segments());
     auto value = [&](int axis, int param, double fallback) {
       return axis < 0 ? fallback : study_.axes[axis].values[param][idx[axis]];
     };
@@ -625,19 +302,7 @@ void Engine::apply_conditions(const Robot& robot, const std::vector<std::size_t>
       const double ph = value(l.az_axis, l.az_param, l.az0);
       dir = Eigen::Vector3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
     }
-    load_ref(L, l.kind, l.ring) = mag * dir;
-  }
-  if (!rod_axes.empty()) {
-    // Set rod j of segment i to the axis value; the rods follow the differential form
-    // q_i = Q_i alpha_i, and the bend component perpendicular to the rod keeps its value.
-    for (const auto& [p, v] : rod_axes) {
-      const SegmentConstants& s = robot.segment(p->segment);
-      Eigen::VectorXd& q = c->actuation.q[p->segment];
-      Eigen::Vector2d alpha = s.W.ldlt().solve(s.Q.transpose() * q);
-      const Eigen::Vector2d w = s.Q.row(p->rod).transpose();
-      alpha += w * (v - w.dot(alpha)) / w.squaredNorm();
-      q = s.Q * alpha;
-    }
+    load_vector(L, l.kind, l.ring) = mag * dir;
   }
 }
 
@@ -679,26 +344,17 @@ IkConditions Engine::ik_conditions(const Robot& robot, const std::vector<std::si
   c.base_rotation = study_.ik.base_rotation;
   apply_conditions(robot, idx, &c);  // loads, and feed / base rotation axes
   const IkStudy& k = study_.ik;
-  Eigen::Vector3d p = k.position;
-  double tilt = k.tilt, azimuth = k.tilt_azimuth, roll = k.roll;
+  TargetPose pose{k.position, k.tilt, k.tilt_azimuth, k.roll};
   for (std::size_t a = 0; a < study_.axes.size(); ++a) {
     const GridAxis& ax = study_.axes[a];
     for (std::size_t m = 0; m < ax.params.size(); ++m) {
-      const double v = ax.values[m][idx[a]];
-      switch (ax.params[m].target) {
-        case Target::target_x: p.x() = v; break;
-        case Target::target_y: p.y() = v; break;
-        case Target::target_z: p.z() = v; break;
-        case Target::target_tilt: tilt = v; break;
-        case Target::target_tilt_azimuth: azimuth = v; break;
-        case Target::target_roll: roll = v; break;
-        default: break;
-      }
+      const ParameterFamily& f = parameter_family(ax.params[m].target);
+      if (f.set_pose) f.set_pose(ax.values[m][idx[a]], &pose);
     }
   }
   IkConditions ic;
-  ic.target.p = p;
-  ic.target.R = target_orientation(tilt, azimuth, roll);
+  ic.target.p = pose.position;
+  ic.target.R = target_orientation(pose.tilt, pose.azimuth, pose.roll);
   ic.target.orientation = k.orientation;
   ic.target.frame = k.frame;
   ic.feed = c.feed;

@@ -46,11 +46,9 @@ const char* to_string(Backend b);
 std::optional<Backend> parse_backend(std::string_view text);
 
 /// The output of `study`: its axes (zipped parameters after the first are named in the
-/// axis long_name), trailing dimensions and variables (names: status, iterations,
-/// integrations, residual, tip_position, tip_rotation, ring_position, ring_rotation,
-/// shape, rod_displacement, cc_tip_position, cc_tip_rotation, cc_shape, tip_discrepancy,
-/// tip_angle_discrepancy, shape_discrepancy, assumption3_error, and one per zipped
-/// parameter after the first), without global attributes.
+/// axis long_name), trailing dimensions and the outputs of the catalogue
+/// (grids/output_catalogue.hpp) the study stores, in catalogue order, then one variable
+/// per zipped parameter after the first; no global attributes.
 StudySchema output_layout(const Study& study);
 
 /// Uncompressed size of a study's output: every variable over every point, the axis and
