@@ -17,6 +17,7 @@
 #include "analyzer/common.hpp"
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
+#include "core/paper/fig8.hpp"
 #include "core/units.hpp"
 #include "outputs/disk_map.hpp"
 #include "vcmap/version.hpp"

@@ -18,6 +18,7 @@
 #include "core/cc.hpp"
 #include "core/config.hpp"
 #include "core/ik.hpp"
+#include "core/paper/paper_path.hpp"
 
 namespace vcmap::cli {
 namespace {

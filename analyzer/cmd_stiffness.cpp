@@ -14,6 +14,7 @@
 #include "analyzer/common.hpp"
 #include "core/config.hpp"
 #include "core/lumped_rod.hpp"
+#include "core/paper/fig7.hpp"
 #include "core/stiffness.hpp"
 
 namespace vcmap::cli {

@@ -9,6 +9,7 @@
 
 #include "core/disk_model.hpp"
 #include "core/fk.hpp"
+#include "core/paper/fig8.hpp"
 
 namespace {
 

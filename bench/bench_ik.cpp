@@ -28,6 +28,7 @@
 
 #include "core/fk.hpp"
 #include "core/ik.hpp"
+#include "core/paper/paper_path.hpp"
 #include "core/robot.hpp"
 
 namespace vcmap {

@@ -10,6 +10,7 @@
 
 #include "core/fk.hpp"
 #include "core/lumped_rod.hpp"
+#include "core/paper/fig7.hpp"
 #include "core/robot.hpp"
 #include "core/stiffness.hpp"
 

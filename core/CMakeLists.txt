@@ -13,3 +13,4 @@ target_link_libraries(vcmap_core PUBLIC Eigen3::Eigen yaml-cpp)
 file(CONFIGURE OUTPUT ${VCMAP_EMBED_DIR}/vcmap/version.hpp
      CONTENT "#pragma once\n#define VCMAP_VERSION \"${PROJECT_VERSION}\"\n#define VCMAP_GIT_REVISION \"${VCMAP_GIT_REVISION}\"\n")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/configs/paper_robot.yaml)
+add_subdirectory(paper)

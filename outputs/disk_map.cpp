@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "core/config.hpp"
+#include "core/paper/fig8.hpp"
 #include "core/units.hpp"
 #include "outputs/study_writer.hpp"
 

@@ -8,7 +8,7 @@ endif()
 foreach(src ${VCMAP_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE vcmap_outputs GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE vcmap_outputs vcmap_paper GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
   if(name MATCHES "cli")
     add_dependencies(${name} vcmap)  # CLI tests (names containing "cli") run the program
   endif()

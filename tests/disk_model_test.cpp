@@ -8,6 +8,7 @@
 
 #include "core/cc.hpp"
 #include "core/disk_model.hpp"
+#include "core/paper/fig8.hpp"
 
 namespace vcmap {
 namespace {

@@ -14,6 +14,7 @@
 
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
+#include "core/paper/fig8.hpp"
 #include "outputs/disk_map.hpp"
 #include "tests/h5_test_support.hpp"
 

@@ -11,6 +11,7 @@
 #include "core/cc_ik.hpp"
 #include "core/fk.hpp"
 #include "core/ik.hpp"
+#include "core/paper/paper_path.hpp"
 
 namespace vcmap {
 namespace {

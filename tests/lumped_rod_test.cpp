@@ -9,6 +9,7 @@
 
 #include "core/cc.hpp"
 #include "core/lumped_rod.hpp"
+#include "core/paper/fig7.hpp"
 #include "core/stiffness.hpp"
 
 namespace vcmap {
