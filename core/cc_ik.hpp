@@ -23,7 +23,9 @@
 #include <vector>
 
 #include "core/cc.hpp"
-#include "core/ik.hpp"
+#include "core/ik_types.hpp"
+#include "core/pose.hpp"
+#include "core/robot.hpp"
 
 namespace vcmap {
 
@@ -51,5 +53,36 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
 /// in alpha coordinates; equal to solve_cc()).
 Pose cc_frame_pose(const Robot& robot, const std::vector<Eigen::Vector2d>& alpha, double feed,
                    double base_rotation, IkFrame frame);
+
+namespace detail {
+
+/// Two circular arcs (segments 1 and 2) and a stem arc whose curvature is
+/// `stem_coupling` times segment 1's (0: straight stem, the CC model; B_1 / B_0: the
+/// unloaded VCM with evenly spaced rods, whose regions are arcs, MODEL.md 2-4) that put
+/// ring 2 at (p2, R2). Body-frame bend vectors beta_i = theta_i [-sin delta_i, cos delta_i];
+/// the stem's is stem_coupling (feed / L_1) beta1.
+struct TwoArcSolution {
+  bool ok = false;
+  Eigen::Vector2d beta1 = Eigen::Vector2d::Zero(), beta2 = Eigen::Vector2d::Zero();  ///< [rad]
+  double feed = 0;           ///< [m]; may be negative (then the pose is not reachable)
+  double base_rotation = 0;  ///< [rad]
+  int iterations = 0;
+};
+/// Newton on the chord equations (core/cc_ik.hpp) from a few deterministic starts (and
+/// from `start` first, if given); the least-bent solution wins, among those with a
+/// non-negative feed unless `any_feed` (an initial guess whose feed is then clamped: a
+/// loaded pose may lie below the unloaded arcs' reach on the natural branch).
+TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
+                              const Eigen::Matrix3d& R2, double stem_coupling,
+                              const TwoArcSolution* start, bool any_feed = false);
+
+/// Central-axis frames of a TwoArcSolution at `per_region` + 1 evenly spaced stations in
+/// each region (stem, segment 1, segment 2; a station at a region's end is repeated as
+/// the next one's start). region[k] is 0 (stem), 1 or 2; s[k] the arc length [m].
+void two_arc_frames(const Robot& robot, const TwoArcSolution& t, double stem_coupling,
+                    int per_region, std::vector<double>* s, std::vector<Eigen::Vector3d>* p,
+                    std::vector<Eigen::Matrix3d>* R, std::vector<int>* region);
+
+}  // namespace detail
 
 }  // namespace vcmap

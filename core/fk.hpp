@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/conditions.hpp"
+#include "core/pose.hpp"
 #include "core/robot.hpp"
 #include "core/vcm.hpp"
 
@@ -78,12 +79,6 @@ struct SolveSummary {
   double residual = -1;          ///< final scaled residual norm (inf)
   std::string message;           ///< e.g. "converged: |r|/scale = 3.1e-12 <= 1e-10 after 5 iterations"
   bool ok() const { return status == SolveStatus::converged; }
-};
-
-/// A rigid pose in the world frame.
-struct Pose {
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();      ///< position [m]
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< orientation
 };
 
 /// Optional outputs, computed once after convergence by one recording integration.

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "core/fk.hpp"
+#include "core/pose.hpp"
 #include "core/vcm.hpp"
 
 namespace vcmap::detail {
