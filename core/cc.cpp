@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/so3.hpp"
+
 namespace vcmap {
 
 Pose cc_arc(double theta, double delta, double L, double s_over_L) {
@@ -20,7 +22,7 @@ Pose cc_arc(double theta, double delta, double L, double s_over_L) {
     b = std::sin(th) / th;
   }
   P.p = len * Eigen::Vector3d(std::cos(delta) * a, std::sin(delta) * a, b);
-  const Eigen::Matrix3d Rzd = Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d Rzd = rot_z_angle_axis(delta);
   P.R = Rzd * Eigen::AngleAxisd(th, Eigen::Vector3d::UnitY()).toRotationMatrix() * Rzd.transpose();
   return P;
 }
@@ -30,7 +32,7 @@ CcSolution solve_cc(const Robot& robot, const ResolvedConditions& rc,
   CcSolution out;
   const int n = robot.num_segments();
   configuration_from_alpha(rc.alpha, &out.theta, &out.delta);
-  const Eigen::Matrix3d R0 = Eigen::AngleAxisd(rc.base_rotation, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R0 = rot_z_angle_axis(rc.base_rotation);
   // Frames at the start of each piece: stem, segments; the end effector is rigid.
   std::vector<Pose> starts(n + 1);
   Pose cur;

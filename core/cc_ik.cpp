@@ -58,7 +58,7 @@ template <class T>
 void cc_pose_t(const Robot& robot, const T* alpha, const T& feed, const T& phi, IkFrame frame,
                Vec3<T>* p, Mat3<T>* R) {
   const int n = robot.num_segments();
-  *R = rot_z_t(phi);
+  *R = rot_z(phi);
   *p = R->col(2) * feed;
   T px(0.0), py(0.0);
   for (int i = 0; i < n; ++i) {
@@ -239,7 +239,7 @@ void two_arc_frames(const Robot& robot, const TwoArcSolution& t, double stem_cou
   const double L1 = robot.region(1).length;
   const Eigen::Vector2d beta[3] = {stem_coupling * (t.feed / L1) * t.beta1, t.beta1, t.beta2};
   const double len[3] = {t.feed, L1, robot.region(2).length};
-  Eigen::Matrix3d Rs = rot_z_t(t.base_rotation);
+  Eigen::Matrix3d Rs = rot_z(t.base_rotation);
   Eigen::Vector3d ps = Eigen::Vector3d::Zero();
   double s0 = 0;
   s->clear();

@@ -19,19 +19,6 @@ namespace {
 using V3 = Eigen::Vector3d;
 using M3 = Eigen::Matrix3d;
 
-M3 expso3(const V3& w) {
-  const double th = w.norm();
-  if (th < 1e-12) return M3::Identity() + hat(w);
-  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
-}
-
-V3 logso3(const M3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.axis() * aa.angle();
-}
-
-M3 rotz(double a) { return Eigen::AngleAxisd(a, V3::UnitZ()).toRotationMatrix(); }
-
 /// Index bookkeeping of the unknowns and residuals (the two have the same size).
 struct Layout {
   std::vector<int> rod_off;   // start of rod r's unknowns (and residuals)
@@ -119,18 +106,6 @@ void make_scales(const DiskProblem& P, const Layout& lay, Eigen::VectorXd* xs,
   }
 }
 
-template <class T>
-using Vec3 = Eigen::Matrix<T, 3, 1>;
-template <class T>
-using Mat3 = Eigen::Matrix<T, 3, 3>;
-
-template <class T>
-Mat3<T> hat_t(const Vec3<T>& w) {
-  Mat3<T> H;
-  H << T(0), -w.z(), w.y(), w.z(), T(0), -w.x(), -w.y(), w.x(), T(0);
-  return H;
-}
-
 /// Rod state between disks: position, internal force and moment (world), frame.
 template <class T>
 struct RodState {
@@ -148,7 +123,7 @@ inline void rod_rhs(const DiskRod& rod, const RodState<T>& y, RodState<T>* dy, d
   const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
   const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
   dy->p = y.R * v;                // p' = R v
-  dy->R = y.R * hat_t<T>(u);      // R' = R hat(u)
+  dy->R = y.R * hat<T>(u);      // R' = R hat(u)
   dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = -f: advanced by rk4_span)
   if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
   if (uz_now) *uz_now = value_of(u.z());
@@ -208,7 +183,7 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
                  double* max_twist = nullptr) {
   double twist = 0;
   const DiskRod& rod = P.rods[r];
-  const M3 R0 = rotz(P.base_rotation);
+  const M3 R0 = rot_z_angle_axis(P.base_rotation);
   RodState<T> y;
   y.p = (R0 * rod.r).template cast<T>();
   y.R = R0.template cast<T>();
@@ -293,7 +268,7 @@ struct Frames {
 };
 
 M3 disk_rotation(const Frames& F, const Layout& lay, const Eigen::VectorXd& x, int d) {
-  return F.Rref[d] * expso3(x.segment<3>(lay.disk_off + 6 * d + 3));
+  return F.Rref[d] * so3_exp(x.segment<3>(lay.disk_off + 6 * d + 3));
 }
 
 /// Assembles the residual (SI) from the unknowns and the rod traces.
@@ -358,7 +333,7 @@ void assemble(const DiskProblem& P, const Layout& lay, const Frames& F,
 void initial_guess(const DiskProblem& P, const Layout& lay, const FkSolution* vcm,
                    const std::vector<Pose>& vcm_disks, Frames* F, Eigen::VectorXd* x) {
   const int D = P.num_disks();
-  const M3 R0 = rotz(P.base_rotation);
+  const M3 R0 = rot_z_angle_axis(P.base_rotation);
   x->setZero(lay.n);
   F->Rref.assign(D, R0);
   std::vector<V3> pd(D);
@@ -803,7 +778,7 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   if (use_vcm) {
     // Disk poses from the VCM shape: positions at the stations, frames transported.
     const double Ltot = problem.stations.back() + problem.end_effector_length;
-    const M3 R0 = rotz(problem.base_rotation);
+    const M3 R0 = rot_z_angle_axis(problem.base_rotation);
     M3 Rprev = R0;
     for (int d = 0; d < problem.num_disks(); ++d) {
       Pose pz;
@@ -824,7 +799,7 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
       const V3 z = Rprev.col(2);
       const V3 ax = z.cross(t);
       const double ang = std::atan2(ax.norm(), z.dot(t));
-      pz.R = (ax.norm() > 1e-15 ? expso3(ax.normalized() * ang) : M3::Identity()) * Rprev;
+      pz.R = (ax.norm() > 1e-15 ? so3_exp(ax.normalized() * ang) : M3::Identity()) * Rprev;
       Rprev = pz.R;
       vdisks.push_back(pz);
     }
@@ -1040,7 +1015,7 @@ bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout
   C.tip_distance = (C.disks.tip.p - C.vcm.tip.p).norm();
   C.tip_percent = 100.0 * C.tip_distance / C.length;
   C.tip_angle = rotation_angle_between(C.vcm.tip.R, C.disks.tip.R);
-  C.tip_twist = logso3(C.vcm.tip.R.transpose() * C.disks.tip.R).z();
+  C.tip_twist = rotation_log(C.vcm.tip.R.transpose() * C.disks.tip.R).z();
   double sum = 0;
   for (std::size_t k = 0; k < C.samples.size(); ++k) {
     const double e = (C.disks.shape[k] - C.vcm.shape[k]).norm();

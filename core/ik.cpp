@@ -149,7 +149,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
   for (int i = 0; i <= n; ++i) f.params[i] = region_params<T>(robot, rc, i, f.mu);
   State<T> y;
   y.p.setZero();
-  y.R = detail::rot_z_t(phi);
+  y.R = rot_z(phi);
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();
@@ -595,7 +595,7 @@ class Dls {
     J->resize(nr_, nq_);
     J->topRows(3) = dpose.topRows(3) / Lw_;
     if (nr_ == 6) {
-      J->bottomRows(3) = detail::so3_left_jacobian_inverse(r->tail<3>()) * dpose.bottomRows(3);
+      J->bottomRows(3) = so3_left_jacobian_inverse(r->tail<3>()) * dpose.bottomRows(3);
     }
     return J->allFinite();
   }
@@ -624,7 +624,7 @@ class Dls {
     const Pose P = frame_pose(s);
     r->resize(nr_);
     r->head<3>() = (P.p - c_.target.p) / Lw_;
-    if (nr_ == 6) r->tail<3>() = detail::so3_log(P.R * c_.target.R.transpose());
+    if (nr_ == 6) r->tail<3>() = so3_log(P.R * c_.target.R.transpose());
   }
 
   const Robot& robot_;
@@ -950,7 +950,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   if (!ok) {
     const double l_s = std::clamp(p_n.z() - robot.flexible_length(), 0.0, o.max_feed);
     const Eigen::Vector3d p_s(0, 0, l_s + robot.flexible_length());
-    const Eigen::Vector3d w = detail::so3_log(R_n);
+    const Eigen::Vector3d w = so3_log(R_n);
     c0.z = prob.to_z(std::vector<Eigen::Vector2d>(2, Eigen::Vector2d::Zero()), l_s);
     prob.set(unloaded, p_s, Eigen::Matrix3d::Identity());
     c0.r.resize(0);
@@ -1056,7 +1056,7 @@ IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& c, 
         sol.alpha[i] = (P.U_ring[i] - P.U0) - robot.spec().segments[i].rod_total_length * sol.mu[i];
       }
       // The rigid motion taking the integrated base frame onto (0, Rz(phi)).
-      const Eigen::Matrix3d Rc = detail::rot_z_t(sol.base_rotation) * P.R0.transpose();
+      const Eigen::Matrix3d Rc = rot_z(sol.base_rotation) * P.R0.transpose();
       sol.reached.R = Rc * cc.target.R;
       sol.reached.p = Rc * (cc.target.p - P.p0);
       sol.position_error = (sol.reached.p - cc.target.p).norm();

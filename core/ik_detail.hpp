@@ -15,50 +15,6 @@
 
 namespace vcmap::detail {
 
-/// Rz(phi) for a double or dual angle.
-template <class T>
-Mat3<T> rot_z_t(const T& phi) {
-  using std::cos;
-  using std::sin;
-  Mat3<T> R = Mat3<T>::Identity();
-  const T c = cos(phi), s = sin(phi);
-  R(0, 0) = c; R(0, 1) = -s;
-  R(1, 0) = s; R(1, 1) = c;
-  return R;
-}
-
-/// Rotation vector of R (log map), accurate near 0 and pi.
-inline Eigen::Vector3d so3_log(const Eigen::Matrix3d& R) {
-  const Eigen::Vector3d v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
-  const double s = 0.5 * v.norm();             // sin(angle)
-  const double c = 0.5 * (R.trace() - 1.0);    // cos(angle)
-  const double a = std::atan2(s, c);
-  if (s < 1e-7 && c > 0) return 0.5 * (1.0 + a * a / 6.0) * v;  // a / (2 sin a) -> 1/2 + a^2/12
-  if (c < -0.9) {
-    // Near pi the antisymmetric part is small: take the axis from the symmetric part.
-    const Eigen::Matrix3d B = 0.5 * (R + R.transpose()) - c * Eigen::Matrix3d::Identity();
-    int k = 0;
-    B.diagonal().maxCoeff(&k);
-    Eigen::Vector3d axis = B.col(k) / std::sqrt(std::max(B(k, k), 1e-300));
-    if (axis.dot(v) < 0) axis = -axis;
-    return a * axis.normalized();
-  }
-  return (a / (2.0 * s)) * v;
-}
-
-/// Inverse of the left Jacobian of SO(3) at rotation vector w: d log(exp(dw) exp(w)) / d dw.
-inline Eigen::Matrix3d so3_left_jacobian_inverse(const Eigen::Vector3d& w) {
-  const double t = w.norm();
-  const Eigen::Matrix3d W = hat(w);
-  double c;  // (1/t^2 - (1 + cos t) / (2 t sin t))
-  if (t < 1e-4) {
-    c = 1.0 / 12.0 + t * t / 720.0;
-  } else {
-    c = 1.0 / (t * t) - (1.0 + std::cos(t)) / (2.0 * t * std::sin(t));
-  }
-  return Eigen::Matrix3d::Identity() - 0.5 * W + c * W * W;
-}
-
 /// Settings of levenberg_marquardt().
 struct LmSettings {
   int max_iterations = 50;        ///< steps tried (accepted or not)

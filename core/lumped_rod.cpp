@@ -426,7 +426,7 @@ LumpedComparison compare_with_lumped_rod(const Robot& robot, const FkSolution& v
     return out;
   }
   out.rod = lumped_rod_of_segment(robot, 0);
-  const Eigen::Matrix3d R0 = Eigen::AngleAxisd(rc.base_rotation, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R0 = rot_z_angle_axis(rc.base_rotation);
   LumpedRodLoads pre;
   pre.tip_force = rc.tip_force;
   pre.tip_moment = rc.tip_moment;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/pose.hpp"
+#include "core/so3.hpp"
 #include "core/vcm.hpp"
 
 namespace vcmap::detail {
@@ -16,15 +17,6 @@ struct NoObserver {
   template <class T>
   void operator()(double, int, const State<T>&, const RegionParams<T>&) {}
 };
-
-template <class T>
-inline Mat3<T> rot_z(double phi) {
-  Mat3<T> R = Mat3<T>::Identity();
-  const double c = std::cos(phi), s = std::sin(phi);
-  R(0, 0) = T(c); R(0, 1) = T(-s);
-  R(1, 0) = T(s); R(1, 1) = T(c);
-  return R;
-}
 
 /// Integrates base to tip for unknowns x (size 6 + 2n, scalar T) and writes the 6 + 2n
 /// residuals. `tip_state` receives the state at ring n (proximal side). `ring_poses`
@@ -42,7 +34,7 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
 
   State<T> y;
   y.p.setZero();
-  y.R = rot_z<T>(rc.base_rotation);
+  y.R = rot_z(rc.base_rotation).template cast<T>();
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();

@@ -332,11 +332,6 @@ bool vcm_compliance(const Robot& robot, StiffnessWorkspace& ws, const FkSolution
   return vcm_compliance(robot, ws, sol.conditions, sol.x, opt, so, out);
 }
 
-Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.angle() * aa.axis();
-}
-
 bool vcm_compliance_fd(const Robot& robot, Workspace& ws, const FkSolution& sol,
                        const FkOptions& opt, double rel_step, Matrix6d* C) {
   if (!sol.summary.ok()) return false;

@@ -48,6 +48,7 @@
 #include "core/conditions.hpp"
 #include "core/fk.hpp"
 #include "core/robot.hpp"
+#include "core/so3.hpp"  // rotation_log
 
 namespace vcmap {
 
@@ -161,8 +162,5 @@ void analyze_compliance(double bending, double length, bool conservative, int de
 /// B/l^2 (force) and B/l (moment). Returns false if a solve fails.
 bool vcm_compliance_fd(const Robot& robot, Workspace& ws, const FkSolution& sol,
                        const FkOptions& opt, double rel_step, Matrix6d* C);
-
-/// World-frame rotation vector of R_a R_b^T (log map), robust near 0 [rad].
-Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R);
 
 }  // namespace vcmap

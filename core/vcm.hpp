@@ -9,12 +9,9 @@
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
 #include "core/robot.hpp"
+#include "core/so3.hpp"
 
 namespace vcmap {
-
-template <class T> using Vec2 = Eigen::Matrix<T, 2, 1>;
-template <class T> using Vec3 = Eigen::Matrix<T, 3, 1>;
-template <class T> using Mat3 = Eigen::Matrix<T, 3, 3>;
 
 /// Integration scheme for the fixed-step ODE solve.
 enum class Integrator { rk4, euler };
