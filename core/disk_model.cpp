@@ -11,6 +11,7 @@
 
 #include "core/cc.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/rk4.hpp"
 #include "core/so3.hpp"
 
 namespace vcmap {
@@ -134,30 +135,37 @@ void rk4_span(const DiskRod& rod, const T& h, int steps, RodState<T>* y,
               double* uz, std::vector<V3>* nodes, double* twist = nullptr,
               double* max_twist = nullptr) {
   RodState<T> k1, k2, k3, k4, t;
-  const T h2 = 0.5 * h, h6 = h / 6.0;
+  const T h6 = h / 6.0;
   double z[4] = {0, 0, 0, 0};
   const bool has_f = rod.distributed_force.squaredNorm() > 0;
   const Vec3<T> f = rod.distributed_force.template cast<T>();
   const bool tw = twist != nullptr;
+  // The shared RK4 (core/numerics/rk4.hpp) with this model's own stage points y + a k and
+  // combination h/6 (k1 + 2 k2 + 2 k3 + k4). n' = -f is constant: n is advanced exactly
+  // (and stays constant when f = 0), so the stages set it only where it changes.
+  const auto deriv = [&](const RodState<T>& s, RodState<T>* k, int i) {
+    rod_rhs(rod, s, k, i == 0 ? uz : nullptr, tw ? &z[i] : nullptr);
+  };
+  const auto stage = [&](RodState<T>* s, const RodState<T>& y0, const T& a, const RodState<T>& k,
+                         int i) {
+    s->p = y0.p + a * k.p; s->R = y0.R + a * k.R; s->m = y0.m + a * k.m;
+    if (i == 1) s->n = has_f ? Vec3<T>(y0.n - a * f) : y0.n;
+    if (i == 3 && has_f) s->n = y0.n - a * f;
+  };
+  const auto combine = [&](RodState<T>* s, const T& hh, const RodState<T>& a, const RodState<T>& b,
+                           const RodState<T>& c, const RodState<T>& d) {
+    const T w = hh / 6.0;
+    s->p += w * (a.p + 2.0 * b.p + 2.0 * c.p + d.p);
+    s->R += w * (a.R + 2.0 * b.R + 2.0 * c.R + d.R);
+    s->m += w * (a.m + 2.0 * b.m + 2.0 * c.m + d.m);
+    if (has_f) s->n -= hh * f;
+  };
   for (int i = 0; i < steps; ++i) {
-    // n' = -f is constant: n is advanced exactly (and stays constant when f = 0).
-    rod_rhs(rod, *y, &k1, uz, tw ? &z[0] : nullptr);
-    t.p = y->p + h2 * k1.p; t.R = y->R + h2 * k1.R; t.m = y->m + h2 * k1.m;
-    t.n = has_f ? Vec3<T>(y->n - h2 * f) : y->n;
-    rod_rhs(rod, t, &k2, nullptr, tw ? &z[1] : nullptr);
-    t.p = y->p + h2 * k2.p; t.R = y->R + h2 * k2.R; t.m = y->m + h2 * k2.m;
-    rod_rhs(rod, t, &k3, nullptr, tw ? &z[2] : nullptr);
-    t.p = y->p + h * k3.p; t.R = y->R + h * k3.R; t.m = y->m + h * k3.m;
-    if (has_f) t.n = y->n - h * f;
-    rod_rhs(rod, t, &k4, nullptr, tw ? &z[3] : nullptr);
+    numerics::rk4_step_with(h, y, &k1, &k2, &k3, &k4, &t, deriv, stage, combine);
     if (tw) {  // the twist integral int u_z d sigma by the same RK4 (Simpson) weights
       *twist += value_of(h6) * (z[0] + 2 * z[1] + 2 * z[2] + z[3]);
       *max_twist = std::max(*max_twist, std::abs(*twist));
     }
-    y->p += h6 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p);
-    y->R += h6 * (k1.R + 2.0 * k2.R + 2.0 * k3.R + k4.R);
-    y->m += h6 * (k1.m + 2.0 * k2.m + 2.0 * k3.m + k4.m);
-    if (has_f) y->n -= h * f;
     if (nodes) {
       V3 pv;
       for (int a = 0; a < 3; ++a) pv(a) = value_of(y->p(a));

@@ -32,36 +32,6 @@ Conditions IkSolution::fk_conditions(const Loads& loads) const {
 
 namespace {
 
-// ---- Integration with a dual step length (the stem of unknown length) ----------------
-
-template <class T, class H>
-inline void axpy_h(State<T>* y, const H& a, const State<T>& d) {
-  y->p += d.p * a;
-  y->R += d.R * a;
-  y->n += d.n * a;
-  y->m += d.m * a;
-  y->U += d.U * a;
-}
-
-/// step() of vcm.hpp with a step length of scalar type H (double or dual).
-template <class T, class H>
-inline void step_h(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
-                   StepScratch<T>* s) {
-  rhs(P, *y, &s->k1);
-  if (method == Integrator::euler) {
-    axpy_h(y, h, s->k1);
-    return;
-  }
-  const H h2 = h * 0.5;
-  s->tmp = *y; axpy_h(&s->tmp, h2, s->k1); rhs(P, s->tmp, &s->k2);
-  s->tmp = *y; axpy_h(&s->tmp, h2, s->k2); rhs(P, s->tmp, &s->k3);
-  s->tmp = *y; axpy_h(&s->tmp, h, s->k3);  rhs(P, s->tmp, &s->k4);
-  axpy_h(y, h / 6.0, s->k1);
-  axpy_h(y, h / 3.0, s->k2);
-  axpy_h(y, h / 3.0, s->k3);
-  axpy_h(y, h / 6.0, s->k4);
-}
-
 // ---- Tip-to-base shooting (MODEL.md 6) ------------------------------------------------
 
 template <class T>
@@ -115,7 +85,9 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
   }
   // The stem: its length l is an unknown, so is the step h = -l / steps.
   const T hs = feed * (-1.0 / steps);
-  for (int k = 0; k < steps; ++k) step_h(method, b.params[0], hs, &y, &b.sc);
+  for (int k = 0; k < steps; ++k) {
+    step(method, b.params[0], hs, &y, &b.sc.k1, &b.sc.k2, &b.sc.k3, &b.sc.k4, &b.sc.tmp);
+  }
   res[0] = y.p.x();
   res[1] = y.p.y();
   res[2] = y.p.z();
@@ -154,7 +126,9 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();
   const T h0 = feed * (1.0 / steps);
-  for (int k = 0; k < steps; ++k) step_h(method, f.params[0], h0, &y, &f.sc);
+  for (int k = 0; k < steps; ++k) {
+    step(method, f.params[0], h0, &y, &f.sc.k1, &f.sc.k2, &f.sc.k3, &f.sc.k4, &f.sc.tmp);
+  }
   for (int i = 1; i <= n; ++i) {
     const RegionParams<T>& P = f.params[i];
     const double h = robot.region(i).length / steps;

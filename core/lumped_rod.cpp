@@ -11,6 +11,7 @@
 #include "core/cc.hpp"
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/rk4.hpp"
 #include "core/so3.hpp"
 #include "core/vcm.hpp"
 
@@ -59,13 +60,9 @@ bool rod_shoot(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodL
   const double h = rod.length / steps;
   const Eigen::Vector3d& fe = L.distributed_force;
   const Eigen::Vector3d& le = L.distributed_moment;
-  for (int k = 0; k < steps; ++k) {
-    rod_rhs(rod, fe, le, y, &k1);
-    tmp = y; tmp.axpy(0.5 * h, k1); rod_rhs(rod, fe, le, tmp, &k2);
-    tmp = y; tmp.axpy(0.5 * h, k2); rod_rhs(rod, fe, le, tmp, &k3);
-    tmp = y; tmp.axpy(h, k3);       rod_rhs(rod, fe, le, tmp, &k4);
-    y.axpy(h / 6.0, k1).axpy(h / 3.0, k2).axpy(h / 3.0, k3).axpy(h / 6.0, k4);
-  }
+  const auto f = [&](const RodState<T>& s, RodState<T>* ds) { rod_rhs(rod, fe, le, s, ds); };
+  const auto add = [](RodState<T>* s, double a, const RodState<T>& d) { s->axpy(a, d); };
+  for (int k = 0; k < steps; ++k) numerics::rk4_step(h, &y, &k1, &k2, &k3, &k4, &tmp, f, add);
   // Rod end: the end load plus the end-effector tip load carried by the rigid lever.
   const Vec3<T> lever = y.R.col(2) * rod.end_effector_length;
   const Vec3<T> F = (L.end_force + L.tip_force).template cast<T>();

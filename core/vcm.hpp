@@ -8,6 +8,7 @@
 
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/rk4.hpp"
 #include "core/robot.hpp"
 #include "core/so3.hpp"
 
@@ -27,7 +28,9 @@ struct State {
   Vec3<T> m;  ///< internal moment without rod forces' moment [N m]
   Vec2<T> U;  ///< integral of [u_x, u_y] over s [rad]
 
-  State& axpy(double a, const State& d) {  // this += a d
+  /// this += d a, for a step length a of scalar type H (double, or dual for the IK's stem).
+  template <class H>
+  State& axpy(const H& a, const State& d) {
     p += d.p * a; R += d.R * a; n += d.n * a; m += d.m * a; U += d.U * a;
     return *this;
   }
@@ -76,20 +79,19 @@ inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
   dy->U = Vec2<T>(u.x(), u.y());                     // U' = u_xy
 }
 
-/// One fixed step of length h (negative h integrates towards the base).
-template <class T>
-inline void step(Integrator method, const RegionParams<T>& P, double h, State<T>* y,
+/// One fixed step of length h (negative h integrates towards the base) by the shared
+/// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler). h is a double, or
+/// a dual number when the step length is an unknown (the IK's stem, core/ik.cpp).
+template <class T, class H>
+inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
                  State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
+  const auto f = [&P](const State<T>& s, State<T>* ds) { rhs(P, s, ds); };
+  const auto add = [](State<T>* s, const H& a, const State<T>& d) { s->axpy(a, d); };
   if (method == Integrator::euler) {
-    rhs(P, *y, k1);
-    y->axpy(h, *k1);
+    numerics::euler_step(h, y, k1, f, add);
     return;
   }
-  rhs(P, *y, k1);
-  *tmp = *y; tmp->axpy(0.5 * h, *k1); rhs(P, *tmp, k2);
-  *tmp = *y; tmp->axpy(0.5 * h, *k2); rhs(P, *tmp, k3);
-  *tmp = *y; tmp->axpy(h, *k3);       rhs(P, *tmp, k4);
-  y->axpy(h / 6.0, *k1).axpy(h / 3.0, *k2).axpy(h / 3.0, *k3).axpy(h / 6.0, *k4);
+  numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add);
 }
 
 /// Body-frame r x f summed over the rods of segment `seg` only (0-based), used at its
