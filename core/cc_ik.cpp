@@ -8,7 +8,8 @@
 #include <numbers>
 
 #include "core/dual.hpp"
-#include "core/ik_detail.hpp"
+#include "core/numerics/newton.hpp"
+#include "core/so3.hpp"
 #include "core/vcm.hpp"
 
 namespace vcmap {
@@ -441,8 +442,8 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
   const double feed0 = std::clamp(c.target.p.z() - robot.flexible_length() - Lee, 0.0, o.max_feed);
   Eigen::VectorXd best_z;
   double best_cost = std::numeric_limits<double>::infinity();
-  detail::LmEnd best_end = detail::LmEnd::failed;
-  detail::LmSettings ls;
+  numerics::LmEnd best_end = numerics::LmEnd::failed;
+  numerics::LmSettings ls;
   ls.max_iterations = o.max_iterations;
   ls.marquardt = false;  // minimum-norm steps for redundant robots
   ls.initial_damping = 1e-3;
@@ -458,17 +459,17 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
     }
     Eigen::VectorXd z = prob.pack(a, c.feed.value_or(feed0), c.base_rotation.value_or(0.0)), r;
     Eigen::MatrixXd J;
-    detail::LmStats st;
-    const detail::LmEnd end = detail::levenberg_marquardt(prob, ls, &z, &r, &J, false, false, &st);
+    numerics::LmStats st;
+    const numerics::LmEnd end = numerics::levenberg_marquardt(prob, ls, &z, &r, &J, false, false, &st);
     its += st.iterations;
-    if (end == detail::LmEnd::failed) continue;
+    if (end == numerics::LmEnd::failed) continue;
     const double cost = r.squaredNorm();
     if (cost < best_cost) {
       best_cost = cost;
       best_z = z;
       best_end = end;
     }
-    if (end == detail::LmEnd::converged) break;
+    if (end == numerics::LmEnd::converged) break;
   }
   s.iterations += its;
   if (best_z.size() == 0) {
@@ -483,11 +484,11 @@ CcIkSolution solve_cc_ik(const Robot& robot, const IkConditions& c, const IkOpti
   for (int i = 0; i < n; ++i) alpha[i] = Eigen::Vector2d(a[2 * i], a[2 * i + 1]);
   detail::finish(robot, c, alpha, feed, phi, &s);
   switch (best_end) {
-    case detail::LmEnd::converged:
+    case numerics::LmEnd::converged:
       s.status = IkStatus::converged;
       s.message = "converged (damped least squares): " + detail::errors_text(s);
       break;
-    case detail::LmEnd::max_iterations:
+    case numerics::LmEnd::max_iterations:
       s.status = IkStatus::max_iterations;
       s.message = "no convergence within the iteration budget: " + detail::errors_text(s);
       break;

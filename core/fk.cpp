@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "core/numerics/newton.hpp"
 #include "core/shooting.hpp"
 
 namespace vcmap {
@@ -337,12 +338,6 @@ std::string fmt_msg(const char* f, double a, double b, int c) {
   return buf;
 }
 
-/// Good Broyden update of a (scaled) Jacobian after the step dz changed rs by y.
-void broyden_update(Eigen::MatrixXd* Js, const Eigen::VectorXd& dz, const Eigen::VectorXd& y) {
-  const double dd = dz.squaredNorm();
-  if (dd > 0) *Js += (y - *Js * dz) * dz.transpose() / dd;
-}
-
 /// Levenberg-Marquardt with Nielsen's damping update (or plain Newton). Starts from z
 /// with its fine residual rs (when have_rs) and a Jacobian Js (when have_js); on return
 /// z, rs, Js hold the last accepted point.
@@ -436,11 +431,11 @@ void levenberg_marquardt(ScaledProblem& prob, const FkOptions& opt, SolveSummary
       // of the last one for the next solve of a chain.
       if (inf_norm(*rs) > opt.tolerance) {
         if (!fresh_jacobian()) {
-          broyden_update(Js, dz, y);
+          numerics::broyden_update(Js, dz, y);
           *js_exact = false;
         }
       } else {
-        broyden_update(Js, dz, y);
+        numerics::broyden_update(Js, dz, y);
         *js_exact = false;
       }
     } else {
@@ -498,28 +493,25 @@ bool broyden(ScaledProblem& prob, const FkOptions& opt, SolveSummary* sum, Eigen
     prob.accept();
   }
   sum->initial_residual = inf_norm(*rs);
-  Eigen::VectorXd rt;
-  for (int it = 0;; ++it) {
-    const double res = inf_norm(*rs);
-    sum->residual = res;
-    if (res <= opt.tolerance) {
+  // The shared quasi-Newton driver (core/numerics/newton.hpp); no decrease: leave it to LM.
+  struct Steps {
+    ScaledProblem& prob;
+    const FkOptions& opt;
+    SolveSummary* sum;
+    bool done(const Eigen::VectorXd& r) {
+      const double res = inf_norm(r);
+      sum->residual = res;
+      if (res > opt.tolerance) return false;
       sum->status = SolveStatus::converged;
       sum->message = fmt_msg("converged (warm, Broyden): max |r|/scale = %.3g <= %.3g after %d "
                              "iterations", res, opt.tolerance, sum->iterations);
       return true;
     }
-    if (it >= opt.max_broyden_iterations || sum->iterations >= opt.max_iterations) return false;
-    ++sum->iterations;
-    const Eigen::VectorXd dz = -Bs->partialPivLu().solve(*rs);
-    if (!dz.allFinite()) return false;
-    const Eigen::VectorXd zt = *z + dz;
-    if (!prob.residual(zt, &rt)) return false;
-    if (rt.norm() >= rs->norm()) return false;  // no decrease: leave it to LM
-    broyden_update(Bs, dz, rt - *rs);
-    *z = zt;
-    *rs = rt;
-    prob.accept();
-  }
+    bool residual(const Eigen::VectorXd& z, Eigen::VectorXd* r) { return prob.residual(z, r); }
+    void accept() { prob.accept(); }
+  } steps{prob, opt, sum};
+  return numerics::broyden_iterate(steps, opt.max_broyden_iterations, opt.max_iterations,
+                                   &sum->iterations, z, rs, Bs) == numerics::BroydenEnd::converged;
 }
 
 /// Shape samples and the assumption-3 error of `sol` from the nodes of its integration.

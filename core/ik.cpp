@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <numbers>
 #include <optional>
 
 #include "core/cc.hpp"
 #include "core/cc_ik.hpp"
-#include "core/ik_detail.hpp"
+#include "core/numerics/newton.hpp"
+#include "core/so3.hpp"
 
 namespace vcmap {
 
@@ -276,12 +278,6 @@ bool has_loads(const ResolvedConditions& rc) {
 bool same_loads(const ResolvedConditions& a, const ResolvedConditions& b) {
   return a.tip_force == b.tip_force && a.tip_moment == b.tip_moment && a.f_e == b.f_e &&
          a.l_e == b.l_e && a.ring_force == b.ring_force && a.ring_moment == b.ring_moment;
-}
-
-/// Good Broyden update of a Jacobian after the step dz changed r by y.
-void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& y) {
-  const double dd = dz.squaredNorm();
-  if (dd > 0) *B += (y - *B * dz) * dz.transpose() / dd;
 }
 
 }  // namespace
@@ -616,8 +612,8 @@ class Dls {
   bool have_cur_ = false;
 };
 
-detail::LmSettings dls_settings(const IkOptions& o) {
-  detail::LmSettings ls;
+numerics::LmSettings dls_settings(const IkOptions& o) {
+  numerics::LmSettings ls;
   ls.max_iterations = o.max_iterations;
   ls.marquardt = false;  // Levenberg: minimum-norm steps for redundant robots
   ls.initial_damping = 1e-4;
@@ -641,18 +637,18 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
   std::optional<Dls> prob;
   prob.emplace(robot, ws, c, loads, o, &sum);
   if (seed) prob->seed(*seed);
-  detail::LmSettings ls = dls_settings(o);
+  numerics::LmSettings ls = dls_settings(o);
   Eigen::VectorXd z = prob->pack(alpha0, feed0, phi0), r;
   Eigen::MatrixXd J;
-  detail::LmStats st;
-  detail::LmEnd end = detail::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
-  if (end == detail::LmEnd::failed && !prob->have_current()) {
+  numerics::LmStats st;
+  numerics::LmEnd end = numerics::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
+  if (end == numerics::LmEnd::failed && !prob->have_current()) {
     // No FK solution at the start (e.g. a far guess under a heavy load): restart from the
     // straight robot, whose FK under the loads is the easiest.
     prob.emplace(robot, ws, c, loads, o, &sum);
     const std::vector<Eigen::Vector2d> a0(n, Eigen::Vector2d::Zero());
     z = prob->pack(a0, c.feed.value_or(feed0), c.base_rotation.value_or(phi0));
-    end = detail::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
+    end = numerics::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
     if (!prob->have_current()) {
       sum.iterations += st.iterations;
       sum.method = IkMethod::damped_least_squares;
@@ -679,11 +675,11 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
   sol->guess.fk = s.as_guess();
   const std::string errs = errors_msg(sol->position_error, sol->rotation_error);
   switch (end) {
-    case detail::LmEnd::converged:
+    case numerics::LmEnd::converged:
       sum.status = IkStatus::converged;
       sum.message = "converged (damped least squares): " + errs;
       break;
-    case detail::LmEnd::max_iterations:
+    case numerics::LmEnd::max_iterations:
       sum.status = IkStatus::max_iterations;
       sum.message = "no convergence after " + std::to_string(st.iterations) +
                     " iterations (max_iterations); closest pose: " + errs;
@@ -779,33 +775,32 @@ bool broyden(TipToBase& prob, const IkOptions& o, IkSummary* sum, TipToBaseRun* 
     run->have_point = true;
   }
   sum->initial_residual = inf_norm(run->r);
-  Eigen::VectorXd rt;
-  for (int it = 0;; ++it) {
-    if (prob.done(run->r)) return true;
-    if (it >= o.max_broyden_iterations) return false;
-    ++sum->iterations;
-    Eigen::VectorXd dz = -run->J.partialPivLu().solve(run->r);
-    if (!dz.allFinite()) return false;
-    Eigen::VectorXd zt = run->z + dz;
-    prob.project(&zt);
-    dz = zt - run->z;
-    if (!prob.residual(zt, &rt)) return false;
-    if (rt.norm() >= run->r.norm()) return false;  // no decrease: leave it to LM
+  // The shared quasi-Newton driver (core/numerics/newton.hpp); no decrease: leave it to LM.
+  struct Steps {
+    TipToBase& prob;
+    TipToBaseRun* run;
+    bool done(const Eigen::VectorXd& r) const { return prob.done(r); }
+    bool residual(const Eigen::VectorXd& z, Eigen::VectorXd* r) { return prob.residual(z, r); }
+    void project(Eigen::VectorXd* z) const { prob.project(z); }
+    void accept() {
+      prob.accept();
+      run->have_point = true;
+    }
     // Good Broyden updates keep B exact only along the steps taken; along a path the
     // other directions go stale. A first step that gains less than 1 / kRefreshRatio
     // calls for a fresh Jacobian at the solution (one dual integration) for the next
     // target (on the paper path: about one target in ten, 3 integrations per target).
-    if (it == 0 && rt.norm() > kRefreshRatio * run->r.norm()) run->refresh = true;
-    broyden_update(&run->J, dz, rt - run->r);
-    run->z = zt;
-    run->r = rt;
-    prob.accept();
-    run->have_point = true;
-  }
+    void on_decrease(int it, const Eigen::VectorXd& r, const Eigen::VectorXd& rt) {
+      if (it == 0 && rt.norm() > kRefreshRatio * r.norm()) run->refresh = true;
+    }
+  } steps{prob, run};
+  return numerics::broyden_iterate(steps, o.max_broyden_iterations,
+                                   std::numeric_limits<int>::max(), &sum->iterations, &run->z,
+                                   &run->r, &run->J) == numerics::BroydenEnd::converged;
 }
 
-detail::LmSettings t2b_settings(const IkOptions& o, int budget) {
-  detail::LmSettings ls;
+numerics::LmSettings t2b_settings(const IkOptions& o, int budget) {
+  numerics::LmSettings ls;
   ls.max_iterations = budget;
   ls.marquardt = true;
   ls.initial_damping = 1e-6;
@@ -818,16 +813,16 @@ detail::LmSettings t2b_settings(const IkOptions& o, int budget) {
 }
 
 /// LM on the current problem from run->z; updates run. `have_r`: run->r belongs to z.
-detail::LmEnd t2b_lm(TipToBase& prob, const IkOptions& o, int budget, IkSummary* sum,
+numerics::LmEnd t2b_lm(TipToBase& prob, const IkOptions& o, int budget, IkSummary* sum,
                      TipToBaseRun* run, bool have_r) {
-  detail::LmStats st;
-  const detail::LmSettings ls = t2b_settings(o, budget);
-  const detail::LmEnd end = detail::levenberg_marquardt(prob, ls, &run->z, &run->r, &run->J, have_r,
+  numerics::LmStats st;
+  const numerics::LmSettings ls = t2b_settings(o, budget);
+  const numerics::LmEnd end = numerics::levenberg_marquardt(prob, ls, &run->z, &run->r, &run->J, have_r,
                                                         false, &st);
   sum->iterations += st.iterations;
   if (sum->initial_residual < 0 && run->r.size()) sum->initial_residual = inf_norm(run->r);
   run->have_point = run->have_point || st.residuals + st.jacobians > 0;
-  run->converged = end == detail::LmEnd::converged;
+  run->converged = end == numerics::LmEnd::converged;
   return end;
 }
 
@@ -886,8 +881,8 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
       if (!run->converged && !have_r) run->z = z0;
     }
     if (run->converged) return true;
-    const detail::LmEnd end = t2b_lm(prob, o, o.max_iterations, sum, run, have_r);
-    if (end == detail::LmEnd::converged) return true;
+    const numerics::LmEnd end = t2b_lm(prob, o, o.max_iterations, sum, run, have_r);
+    if (end == numerics::LmEnd::converged) return true;
     if (o.plain_newton) return false;
   }
   // 2. Cold start from the unloaded arcs.
@@ -900,7 +895,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   feed0 = std::clamp(feed0, 0.0, o.max_feed);
   TipToBaseRun cold;
   cold.z = prob.to_z(mu0, feed0);
-  if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == detail::LmEnd::converged) {
+  if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == numerics::LmEnd::converged) {
     *run = cold;
     return true;
   }
@@ -919,7 +914,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   bool ok = false;
   if (loaded) {
     prob.set(unloaded, p_n, R_n);
-    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == detail::LmEnd::converged;
+    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == numerics::LmEnd::converged;
   }
   if (!ok) {
     const double l_s = std::clamp(p_n.z() - robot.flexible_length(), 0.0, o.max_feed);
@@ -944,7 +939,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   if (ok) {
     // Re-evaluate at the final conditions so that the current point is this solve's.
     c0.converged = false;
-    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == detail::LmEnd::converged;
+    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == numerics::LmEnd::converged;
   }
   if (ok || !run->have_point) *run = ok ? c0 : cold;
   return ok;

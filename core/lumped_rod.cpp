@@ -11,6 +11,7 @@
 #include "core/cc.hpp"
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/newton.hpp"
 #include "core/numerics/rk4.hpp"
 #include "core/so3.hpp"
 #include "core/vcm.hpp"
@@ -173,65 +174,84 @@ bool LumpedRodOptions::IsValid(std::string* error) const {
 
 namespace {
 
-/// Damped Newton (exact AD Jacobian, backtracking on the scaled residual) from `sol->x`.
-/// Accumulates counts in sol->summary and sets its status and message.
+/// The clamped rod's shooting problem for numerics::damped_newton: exact AD Jacobian (kept
+/// in sol->jacobian with d tip / dx, tip and end pose of the last linearization), merit
+/// |r / scale|^2, convergence on max |r| / scale.
+struct LumpedNewtonProblem {
+  using Vector = Vector6d;
+  const LumpedRod& rod;
+  const Eigen::Matrix3d& R0;
+  const LumpedRodLoads& loads;
+  const LumpedRodOptions& opt;
+  const Vector6d& scale;
+  LumpedRodSolution* sol;
+  double res = 0;  ///< max |r| / scale at the last linearization
+
+  bool linearize(const Vector6d& x, Vector6d* r) {
+    if (!rod_derivatives(rod, R0, loads, opt.steps, x, r, &sol->jacobian, &sol->dtip_dx,
+                         &sol->tip, &sol->end)) {
+      return false;
+    }
+    ++sol->summary.integrations;
+    ++sol->summary.jacobian_evaluations;
+    return true;
+  }
+  bool done(const Vector6d& r) {
+    res = r.cwiseQuotient(scale).cwiseAbs().maxCoeff();
+    if (sol->summary.initial_residual < 0) sol->summary.initial_residual = res;
+    sol->summary.residual = res;
+    return res <= opt.tolerance;
+  }
+  bool step(const Vector6d& r, Vector6d* dx) const {
+    *dx = -sol->jacobian.partialPivLu().solve(r);
+    return dx->allFinite();
+  }
+  bool residual(const Vector6d& x, Vector6d* r) {
+    ++sol->summary.integrations;
+    return rod_residual(rod, R0, loads, opt.steps, x, r);
+  }
+  double merit(const Vector6d& r) const { return r.cwiseQuotient(scale).squaredNorm(); }
+};
+
+/// Damped Newton (exact AD Jacobian, backtracking on the scaled residual) from `sol->x`,
+/// by the shared driver of core/numerics/newton.hpp. Accumulates counts in sol->summary
+/// and sets its status and message.
 void lumped_newton(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodLoads& loads,
                    const LumpedRodOptions& opt, const Vector6d& scale, LumpedRodSolution* sol) {
   SolveSummary& sum = sol->summary;
-  Vector6d& x = sol->x;
-  Vector6d r, rt;
-  int iterations = 0;
-  for (;;) {
-    if (!rod_derivatives(rod, R0, loads, opt.steps, x, &r, &sol->jacobian, &sol->dtip_dx,
-                         &sol->tip, &sol->end)) {
+  LumpedNewtonProblem prob{rod, R0, loads, opt, scale, sol};
+  numerics::NewtonSettings ns;
+  ns.max_iterations = opt.max_iterations;
+  ns.max_backtracks = 40;
+  ns.armijo = 1e-4;
+  numerics::NewtonStats st;
+  const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, &sol->x, &st);
+  sum.iterations += st.iterations;
+  const double res = prob.res;
+  switch (end) {
+    case numerics::NewtonEnd::failed_evaluation:
       sum.status = SolveStatus::diverged;
       sum.message = "diverged: the integration gave non-finite values";
       return;
-    }
-    ++sum.integrations;
-    ++sum.jacobian_evaluations;
-    const double res = r.cwiseQuotient(scale).cwiseAbs().maxCoeff();
-    if (sum.initial_residual < 0) sum.initial_residual = res;
-    sum.residual = res;
-    if (res <= opt.tolerance) {
+    case numerics::NewtonEnd::converged:
       sum.status = SolveStatus::converged;
       sum.message = fmt("converged: max |r|/scale = %.3g <= %.3g after %d iterations", res,
                         opt.tolerance, sum.iterations);
       return;
-    }
-    if (iterations >= opt.max_iterations) {
+    case numerics::NewtonEnd::max_iterations:
       sum.status = SolveStatus::max_iterations;
       sum.message = fmt("no convergence: max |r|/scale = %.3g > %.3g after %d iterations", res,
                         opt.tolerance, sum.iterations);
       return;
-    }
-    ++iterations;
-    ++sum.iterations;
-    const Vector6d dx = -sol->jacobian.partialPivLu().solve(r);
-    if (!dx.allFinite()) {
+    case numerics::NewtonEnd::singular:
       sum.status = SolveStatus::diverged;
       sum.message = "diverged: singular shooting Jacobian";
       return;
-    }
-    const double f0 = r.cwiseQuotient(scale).squaredNorm();
-    double t = 1.0;
-    bool accepted = false;
-    for (int k = 0; k < 40; ++k, t *= 0.5) {
-      const Vector6d xt = x + t * dx;
-      ++sum.integrations;
-      if (rod_residual(rod, R0, loads, opt.steps, xt, &rt) &&
-          rt.cwiseQuotient(scale).squaredNorm() < (1.0 - 1e-4 * t) * f0) {
-        x = xt;
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
+    case numerics::NewtonEnd::no_decrease:
       sum.status = SolveStatus::diverged;
       sum.message = fmt("diverged: no step reduces the residual (max |r|/scale = %.3g, "
                         "tolerance %.3g) after %d iterations", res, opt.tolerance, sum.iterations);
       return;
-    }
   }
 }
 
