@@ -18,6 +18,7 @@
 #include "outputs/study_runner.hpp"
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
+#include "core/paper/fig8.hpp"
 #include "core/units.hpp"
 #include "outputs/disk_map.hpp"
 #include "vcmap/version.hpp"

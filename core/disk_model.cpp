@@ -11,6 +11,7 @@
 
 #include "core/cc.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/rk4.hpp"
 #include "core/so3.hpp"
 
 namespace vcmap {
@@ -18,19 +19,6 @@ namespace {
 
 using V3 = Eigen::Vector3d;
 using M3 = Eigen::Matrix3d;
-
-M3 expso3(const V3& w) {
-  const double th = w.norm();
-  if (th < 1e-12) return M3::Identity() + hat(w);
-  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
-}
-
-V3 logso3(const M3& R) {
-  const Eigen::AngleAxisd aa(R);
-  return aa.axis() * aa.angle();
-}
-
-M3 rotz(double a) { return Eigen::AngleAxisd(a, V3::UnitZ()).toRotationMatrix(); }
 
 /// Index bookkeeping of the unknowns and residuals (the two have the same size).
 struct Layout {
@@ -119,18 +107,6 @@ void make_scales(const DiskProblem& P, const Layout& lay, Eigen::VectorXd* xs,
   }
 }
 
-template <class T>
-using Vec3 = Eigen::Matrix<T, 3, 1>;
-template <class T>
-using Mat3 = Eigen::Matrix<T, 3, 3>;
-
-template <class T>
-Mat3<T> hat_t(const Vec3<T>& w) {
-  Mat3<T> H;
-  H << T(0), -w.z(), w.y(), w.z(), T(0), -w.x(), -w.y(), w.x(), T(0);
-  return H;
-}
-
 /// Rod state between disks: position, internal force and moment (world), frame.
 template <class T>
 struct RodState {
@@ -148,7 +124,7 @@ inline void rod_rhs(const DiskRod& rod, const RodState<T>& y, RodState<T>* dy, d
   const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
   const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
   dy->p = y.R * v;                // p' = R v
-  dy->R = y.R * hat_t<T>(u);      // R' = R hat(u)
+  dy->R = y.R * hat<T>(u);      // R' = R hat(u)
   dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = -f: advanced by rk4_span)
   if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
   if (uz_now) *uz_now = value_of(u.z());
@@ -159,30 +135,37 @@ void rk4_span(const DiskRod& rod, const T& h, int steps, RodState<T>* y,
               double* uz, std::vector<V3>* nodes, double* twist = nullptr,
               double* max_twist = nullptr) {
   RodState<T> k1, k2, k3, k4, t;
-  const T h2 = 0.5 * h, h6 = h / 6.0;
+  const T h6 = h / 6.0;
   double z[4] = {0, 0, 0, 0};
   const bool has_f = rod.distributed_force.squaredNorm() > 0;
   const Vec3<T> f = rod.distributed_force.template cast<T>();
   const bool tw = twist != nullptr;
+  // The shared RK4 (core/numerics/rk4.hpp) with this model's own stage points y + a k and
+  // combination h/6 (k1 + 2 k2 + 2 k3 + k4). n' = -f is constant: n is advanced exactly
+  // (and stays constant when f = 0), so the stages set it only where it changes.
+  const auto deriv = [&](const RodState<T>& s, RodState<T>* k, int i) {
+    rod_rhs(rod, s, k, i == 0 ? uz : nullptr, tw ? &z[i] : nullptr);
+  };
+  const auto stage = [&](RodState<T>* s, const RodState<T>& y0, const T& a, const RodState<T>& k,
+                         int i) {
+    s->p = y0.p + a * k.p; s->R = y0.R + a * k.R; s->m = y0.m + a * k.m;
+    if (i == 1) s->n = has_f ? Vec3<T>(y0.n - a * f) : y0.n;
+    if (i == 3 && has_f) s->n = y0.n - a * f;
+  };
+  const auto combine = [&](RodState<T>* s, const T& hh, const RodState<T>& a, const RodState<T>& b,
+                           const RodState<T>& c, const RodState<T>& d) {
+    const T w = hh / 6.0;
+    s->p += w * (a.p + 2.0 * b.p + 2.0 * c.p + d.p);
+    s->R += w * (a.R + 2.0 * b.R + 2.0 * c.R + d.R);
+    s->m += w * (a.m + 2.0 * b.m + 2.0 * c.m + d.m);
+    if (has_f) s->n -= hh * f;
+  };
   for (int i = 0; i < steps; ++i) {
-    // n' = -f is constant: n is advanced exactly (and stays constant when f = 0).
-    rod_rhs(rod, *y, &k1, uz, tw ? &z[0] : nullptr);
-    t.p = y->p + h2 * k1.p; t.R = y->R + h2 * k1.R; t.m = y->m + h2 * k1.m;
-    t.n = has_f ? Vec3<T>(y->n - h2 * f) : y->n;
-    rod_rhs(rod, t, &k2, nullptr, tw ? &z[1] : nullptr);
-    t.p = y->p + h2 * k2.p; t.R = y->R + h2 * k2.R; t.m = y->m + h2 * k2.m;
-    rod_rhs(rod, t, &k3, nullptr, tw ? &z[2] : nullptr);
-    t.p = y->p + h * k3.p; t.R = y->R + h * k3.R; t.m = y->m + h * k3.m;
-    if (has_f) t.n = y->n - h * f;
-    rod_rhs(rod, t, &k4, nullptr, tw ? &z[3] : nullptr);
+    numerics::rk4_step_with(h, y, &k1, &k2, &k3, &k4, &t, deriv, stage, combine);
     if (tw) {  // the twist integral int u_z d sigma by the same RK4 (Simpson) weights
       *twist += value_of(h6) * (z[0] + 2 * z[1] + 2 * z[2] + z[3]);
       *max_twist = std::max(*max_twist, std::abs(*twist));
     }
-    y->p += h6 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p);
-    y->R += h6 * (k1.R + 2.0 * k2.R + 2.0 * k3.R + k4.R);
-    y->m += h6 * (k1.m + 2.0 * k2.m + 2.0 * k3.m + k4.m);
-    if (has_f) y->n -= h * f;
     if (nodes) {
       V3 pv;
       for (int a = 0; a < 3; ++a) pv(a) = value_of(y->p(a));
@@ -208,7 +191,7 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
                  double* max_twist = nullptr) {
   double twist = 0;
   const DiskRod& rod = P.rods[r];
-  const M3 R0 = rotz(P.base_rotation);
+  const M3 R0 = rot_z_angle_axis(P.base_rotation);
   RodState<T> y;
   y.p = (R0 * rod.r).template cast<T>();
   y.R = R0.template cast<T>();
@@ -293,7 +276,7 @@ struct Frames {
 };
 
 M3 disk_rotation(const Frames& F, const Layout& lay, const Eigen::VectorXd& x, int d) {
-  return F.Rref[d] * expso3(x.segment<3>(lay.disk_off + 6 * d + 3));
+  return F.Rref[d] * so3_exp(x.segment<3>(lay.disk_off + 6 * d + 3));
 }
 
 /// Assembles the residual (SI) from the unknowns and the rod traces.
@@ -358,7 +341,7 @@ void assemble(const DiskProblem& P, const Layout& lay, const Frames& F,
 void initial_guess(const DiskProblem& P, const Layout& lay, const FkSolution* vcm,
                    const std::vector<Pose>& vcm_disks, Frames* F, Eigen::VectorXd* x) {
   const int D = P.num_disks();
-  const M3 R0 = rotz(P.base_rotation);
+  const M3 R0 = rot_z_angle_axis(P.base_rotation);
   x->setZero(lay.n);
   F->Rref.assign(D, R0);
   std::vector<V3> pd(D);
@@ -803,7 +786,7 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   if (use_vcm) {
     // Disk poses from the VCM shape: positions at the stations, frames transported.
     const double Ltot = problem.stations.back() + problem.end_effector_length;
-    const M3 R0 = rotz(problem.base_rotation);
+    const M3 R0 = rot_z_angle_axis(problem.base_rotation);
     M3 Rprev = R0;
     for (int d = 0; d < problem.num_disks(); ++d) {
       Pose pz;
@@ -824,7 +807,7 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
       const V3 z = Rprev.col(2);
       const V3 ax = z.cross(t);
       const double ang = std::atan2(ax.norm(), z.dot(t));
-      pz.R = (ax.norm() > 1e-15 ? expso3(ax.normalized() * ang) : M3::Identity()) * Rprev;
+      pz.R = (ax.norm() > 1e-15 ? so3_exp(ax.normalized() * ang) : M3::Identity()) * Rprev;
       Rprev = pz.R;
       vdisks.push_back(pz);
     }
@@ -1040,7 +1023,7 @@ bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout
   C.tip_distance = (C.disks.tip.p - C.vcm.tip.p).norm();
   C.tip_percent = 100.0 * C.tip_distance / C.length;
   C.tip_angle = rotation_angle_between(C.vcm.tip.R, C.disks.tip.R);
-  C.tip_twist = logso3(C.vcm.tip.R.transpose() * C.disks.tip.R).z();
+  C.tip_twist = rotation_log(C.vcm.tip.R.transpose() * C.disks.tip.R).z();
   double sum = 0;
   for (std::size_t k = 0; k < C.samples.size(); ++k) {
     const double e = (C.disks.shape[k] - C.vcm.shape[k]).norm();
@@ -1050,39 +1033,6 @@ bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout
   }
   C.shape_mean = sum / C.samples.size();
   return true;
-}
-
-RobotSpec fig8_robot_spec() {
-  RobotSpec s;
-  s.name = "Fig. 8 single segment (38 mm, 4 rods)";
-  SegmentSpec seg;
-  seg.length = 38e-3;
-  seg.rod_total_length = 538e-3;
-  seg.material.diameter = 0.37e-3;
-  seg.material.E = 50e9;
-  seg.material.nu = 0.33;
-  for (int j = 0; j < 4; ++j) seg.rods.push_back({j * std::numbers::pi / 2, 0.85e-3});
-  s.segments.push_back(seg);
-  return s;
-}
-
-std::vector<DiskScenario> fig8_scenarios() {
-  const double deg = std::numbers::pi / 180;
-  auto bend = [&](double theta) {
-    Conditions c;
-    c.actuation = Actuation::configuration({theta * deg}, {0.0});
-    return c;
-  };
-  std::vector<DiskScenario> v;
-  v.push_back({"a_dense_no_load", "no-load bend, theta 90 deg, 10 disks (every 3.8 mm)", "3.07 %", 10, bend(90)});
-  DiskScenario b{"b_dense_planar_force", "theta 90 deg, 10 disks, tip force 50 mN along +x (in the bending plane)", "small (not given)", 10, bend(90)};
-  b.conditions.loads.tip_force = V3(0.05, 0, 0);
-  v.push_back(b);
-  v.push_back({"c_sparse_no_load", "no-load bend, theta 90 deg, 2 disks (one spacer at 19 mm + end disk)", "20.14 %", 2, bend(90)});
-  DiskScenario d{"d_dense_out_of_plane_force", "theta 90 deg, 10 disks, tip force 20 mN along +y (out of the bending plane: torsion)", "19.03 %", 10, bend(90)};
-  d.conditions.loads.tip_force = V3(0, 0.02, 0);
-  v.push_back(d);
-  return v;
 }
 
 }  // namespace vcmap

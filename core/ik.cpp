@@ -6,85 +6,16 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <numbers>
 #include <optional>
 
 #include "core/cc.hpp"
 #include "core/cc_ik.hpp"
-#include "core/ik_detail.hpp"
+#include "core/numerics/newton.hpp"
+#include "core/so3.hpp"
 
 namespace vcmap {
-
-const char* to_string(IkFrame f) { return f == IkFrame::tip ? "tip" : "ring_n"; }
-
-const char* to_string(IkMethod m) {
-  switch (m) {
-    case IkMethod::automatic: return "automatic";
-    case IkMethod::tip_to_base: return "tip_to_base";
-    case IkMethod::damped_least_squares: return "damped_least_squares";
-  }
-  return "unknown";
-}
-
-const char* to_string(IkStatus s) {
-  switch (s) {
-    case IkStatus::converged: return "converged";
-    case IkStatus::unreachable: return "unreachable";
-    case IkStatus::max_iterations: return "max_iterations";
-    case IkStatus::invalid_input: return "invalid_input";
-  }
-  return "unknown";
-}
-
-bool IkOptions::IsValid(std::string* error) const {
-  auto bad = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  auto num = [](double v) {
-    char b[64];
-    std::snprintf(b, sizeof b, "%g", v);
-    return std::string(b);
-  };
-  if (steps_per_region < 1 || steps_per_region > 10'000'000) {
-    return bad("steps_per_region = " + std::to_string(steps_per_region) +
-               " is invalid: expected an integer in [1, 10000000]");
-  }
-  if (jacobian_steps_per_region < 0) {
-    return bad("jacobian_steps_per_region = " + std::to_string(jacobian_steps_per_region) +
-               " is invalid: expected >= 0 (0 = steps_per_region)");
-  }
-  if (!(position_tolerance > 0) || !std::isfinite(position_tolerance)) {
-    return bad("position_tolerance = " + num(position_tolerance) + " m is invalid: expected a length > 0");
-  }
-  if (!(rotation_tolerance > 0) || !std::isfinite(rotation_tolerance)) {
-    return bad("rotation_tolerance = " + num(rotation_tolerance) + " rad is invalid: expected an angle > 0");
-  }
-  if (!(paper_residual_norm >= 0) || !std::isfinite(paper_residual_norm)) {
-    return bad("paper_residual_norm = " + num(paper_residual_norm) + " is invalid: expected >= 0 (0 = off)");
-  }
-  if (max_iterations < 1) {
-    return bad("max_iterations = " + std::to_string(max_iterations) + " is invalid: expected >= 1");
-  }
-  if (max_broyden_iterations < 0) {
-    return bad("max_broyden_iterations = " + std::to_string(max_broyden_iterations) +
-               " is invalid: expected >= 0");
-  }
-  if (!(max_feed >= 0)) {
-    return bad("max_feed = " + num(max_feed) + " m is invalid: expected a length >= 0 (inf = no bound)");
-  }
-  if (!(orientation_weight >= 0) || !std::isfinite(orientation_weight)) {
-    return bad("orientation_weight = " + num(orientation_weight) +
-               " m/rad is invalid: expected >= 0 (0 = the robot's flexible length)");
-  }
-  if (!(fd_step > 0) || !(fd_step < 1)) {
-    return bad("fd_step = " + num(fd_step) + " is invalid: expected 0 < fd_step < 1");
-  }
-  if (!(fk_tolerance > 0) || !std::isfinite(fk_tolerance)) {
-    return bad("fk_tolerance = " + num(fk_tolerance) + " is invalid: expected a number > 0");
-  }
-  return true;
-}
 
 Eigen::Vector2d base_tilt(const Eigen::Matrix3d& R0) { return {-R0(1, 2), R0(0, 2)}; }
 
@@ -102,36 +33,6 @@ Conditions IkSolution::fk_conditions(const Loads& loads) const {
 }
 
 namespace {
-
-// ---- Integration with a dual step length (the stem of unknown length) ----------------
-
-template <class T, class H>
-inline void axpy_h(State<T>* y, const H& a, const State<T>& d) {
-  y->p += d.p * a;
-  y->R += d.R * a;
-  y->n += d.n * a;
-  y->m += d.m * a;
-  y->U += d.U * a;
-}
-
-/// step() of vcm.hpp with a step length of scalar type H (double or dual).
-template <class T, class H>
-inline void step_h(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
-                   StepScratch<T>* s) {
-  rhs(P, *y, &s->k1);
-  if (method == Integrator::euler) {
-    axpy_h(y, h, s->k1);
-    return;
-  }
-  const H h2 = h * 0.5;
-  s->tmp = *y; axpy_h(&s->tmp, h2, s->k1); rhs(P, s->tmp, &s->k2);
-  s->tmp = *y; axpy_h(&s->tmp, h2, s->k2); rhs(P, s->tmp, &s->k3);
-  s->tmp = *y; axpy_h(&s->tmp, h, s->k3);  rhs(P, s->tmp, &s->k4);
-  axpy_h(y, h / 6.0, s->k1);
-  axpy_h(y, h / 3.0, s->k2);
-  axpy_h(y, h / 3.0, s->k3);
-  axpy_h(y, h / 6.0, s->k4);
-}
 
 // ---- Tip-to-base shooting (docs/model.md §7.2) -----------------------------------------
 
@@ -186,7 +87,9 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
   }
   // The stem: its length l is an unknown, so is the step h = -l / steps.
   const T hs = feed * (-1.0 / steps);
-  for (int k = 0; k < steps; ++k) step_h(method, b.params[0], hs, &y, &b.sc);
+  for (int k = 0; k < steps; ++k) {
+    step(method, b.params[0], hs, &y, &b.sc.k1, &b.sc.k2, &b.sc.k3, &b.sc.k4, &b.sc.tmp);
+  }
   res[0] = y.p.x();
   res[1] = y.p.y();
   res[2] = y.p.z();
@@ -220,12 +123,14 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
   for (int i = 0; i <= n; ++i) f.params[i] = region_params<T>(robot, rc, i, f.mu);
   State<T> y;
   y.p.setZero();
-  y.R = detail::rot_z_t(phi);
+  y.R = rot_z(phi);
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();
   const T h0 = feed * (1.0 / steps);
-  for (int k = 0; k < steps; ++k) step_h(method, f.params[0], h0, &y, &f.sc);
+  for (int k = 0; k < steps; ++k) {
+    step(method, f.params[0], h0, &y, &f.sc.k1, &f.sc.k2, &f.sc.k3, &f.sc.k4, &f.sc.tmp);
+  }
   for (int i = 1; i <= n; ++i) {
     const RegionParams<T>& P = f.params[i];
     const double h = robot.region(i).length / steps;
@@ -373,12 +278,6 @@ bool has_loads(const ResolvedConditions& rc) {
 bool same_loads(const ResolvedConditions& a, const ResolvedConditions& b) {
   return a.tip_force == b.tip_force && a.tip_moment == b.tip_moment && a.f_e == b.f_e &&
          a.l_e == b.l_e && a.ring_force == b.ring_force && a.ring_moment == b.ring_moment;
-}
-
-/// Good Broyden update of a Jacobian after the step dz changed r by y.
-void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& y) {
-  const double dd = dz.squaredNorm();
-  if (dd > 0) *B += (y - *B * dz) * dz.transpose() / dd;
 }
 
 }  // namespace
@@ -666,7 +565,7 @@ class Dls {
     J->resize(nr_, nq_);
     J->topRows(3) = dpose.topRows(3) / Lw_;
     if (nr_ == 6) {
-      J->bottomRows(3) = detail::so3_left_jacobian_inverse(r->tail<3>()) * dpose.bottomRows(3);
+      J->bottomRows(3) = so3_left_jacobian_inverse(r->tail<3>()) * dpose.bottomRows(3);
     }
     return J->allFinite();
   }
@@ -695,7 +594,7 @@ class Dls {
     const Pose P = frame_pose(s);
     r->resize(nr_);
     r->head<3>() = (P.p - c_.target.p) / Lw_;
-    if (nr_ == 6) r->tail<3>() = detail::so3_log(P.R * c_.target.R.transpose());
+    if (nr_ == 6) r->tail<3>() = so3_log(P.R * c_.target.R.transpose());
   }
 
   const Robot& robot_;
@@ -713,8 +612,8 @@ class Dls {
   bool have_cur_ = false;
 };
 
-detail::LmSettings dls_settings(const IkOptions& o) {
-  detail::LmSettings ls;
+numerics::LmSettings dls_settings(const IkOptions& o) {
+  numerics::LmSettings ls;
   ls.max_iterations = o.max_iterations;
   ls.marquardt = false;  // Levenberg: minimum-norm steps for redundant robots
   ls.initial_damping = 1e-4;
@@ -738,18 +637,18 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
   std::optional<Dls> prob;
   prob.emplace(robot, ws, c, loads, o, &sum);
   if (seed) prob->seed(*seed);
-  detail::LmSettings ls = dls_settings(o);
+  numerics::LmSettings ls = dls_settings(o);
   Eigen::VectorXd z = prob->pack(alpha0, feed0, phi0), r;
   Eigen::MatrixXd J;
-  detail::LmStats st;
-  detail::LmEnd end = detail::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
-  if (end == detail::LmEnd::failed && !prob->have_current()) {
+  numerics::LmStats st;
+  numerics::LmEnd end = numerics::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
+  if (end == numerics::LmEnd::failed && !prob->have_current()) {
     // No FK solution at the start (e.g. a far guess under a heavy load): restart from the
     // straight robot, whose FK under the loads is the easiest.
     prob.emplace(robot, ws, c, loads, o, &sum);
     const std::vector<Eigen::Vector2d> a0(n, Eigen::Vector2d::Zero());
     z = prob->pack(a0, c.feed.value_or(feed0), c.base_rotation.value_or(phi0));
-    end = detail::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
+    end = numerics::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
     if (!prob->have_current()) {
       sum.iterations += st.iterations;
       sum.method = IkMethod::damped_least_squares;
@@ -776,11 +675,11 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
   sol->guess.fk = s.as_guess();
   const std::string errs = errors_msg(sol->position_error, sol->rotation_error);
   switch (end) {
-    case detail::LmEnd::converged:
+    case numerics::LmEnd::converged:
       sum.status = IkStatus::converged;
       sum.message = "converged (damped least squares): " + errs;
       break;
-    case detail::LmEnd::max_iterations:
+    case numerics::LmEnd::max_iterations:
       sum.status = IkStatus::max_iterations;
       sum.message = "no convergence after " + std::to_string(st.iterations) +
                     " iterations (max_iterations); closest pose: " + errs;
@@ -876,33 +775,32 @@ bool broyden(TipToBase& prob, const IkOptions& o, IkSummary* sum, TipToBaseRun* 
     run->have_point = true;
   }
   sum->initial_residual = inf_norm(run->r);
-  Eigen::VectorXd rt;
-  for (int it = 0;; ++it) {
-    if (prob.done(run->r)) return true;
-    if (it >= o.max_broyden_iterations) return false;
-    ++sum->iterations;
-    Eigen::VectorXd dz = -run->J.partialPivLu().solve(run->r);
-    if (!dz.allFinite()) return false;
-    Eigen::VectorXd zt = run->z + dz;
-    prob.project(&zt);
-    dz = zt - run->z;
-    if (!prob.residual(zt, &rt)) return false;
-    if (rt.norm() >= run->r.norm()) return false;  // no decrease: leave it to LM
+  // The shared quasi-Newton driver (core/numerics/newton.hpp); no decrease: leave it to LM.
+  struct Steps {
+    TipToBase& prob;
+    TipToBaseRun* run;
+    bool done(const Eigen::VectorXd& r) const { return prob.done(r); }
+    bool residual(const Eigen::VectorXd& z, Eigen::VectorXd* r) { return prob.residual(z, r); }
+    void project(Eigen::VectorXd* z) const { prob.project(z); }
+    void accept() {
+      prob.accept();
+      run->have_point = true;
+    }
     // Good Broyden updates keep B exact only along the steps taken; along a path the
     // other directions go stale. A first step that gains less than 1 / kRefreshRatio
     // calls for a fresh Jacobian at the solution (one dual integration) for the next
     // target (on the paper path: about one target in ten, 3 integrations per target).
-    if (it == 0 && rt.norm() > kRefreshRatio * run->r.norm()) run->refresh = true;
-    broyden_update(&run->J, dz, rt - run->r);
-    run->z = zt;
-    run->r = rt;
-    prob.accept();
-    run->have_point = true;
-  }
+    void on_decrease(int it, const Eigen::VectorXd& r, const Eigen::VectorXd& rt) {
+      if (it == 0 && rt.norm() > kRefreshRatio * r.norm()) run->refresh = true;
+    }
+  } steps{prob, run};
+  return numerics::broyden_iterate(steps, o.max_broyden_iterations,
+                                   std::numeric_limits<int>::max(), &sum->iterations, &run->z,
+                                   &run->r, &run->J) == numerics::BroydenEnd::converged;
 }
 
-detail::LmSettings t2b_settings(const IkOptions& o, int budget) {
-  detail::LmSettings ls;
+numerics::LmSettings t2b_settings(const IkOptions& o, int budget) {
+  numerics::LmSettings ls;
   ls.max_iterations = budget;
   ls.marquardt = true;
   ls.initial_damping = 1e-6;
@@ -915,16 +813,16 @@ detail::LmSettings t2b_settings(const IkOptions& o, int budget) {
 }
 
 /// LM on the current problem from run->z; updates run. `have_r`: run->r belongs to z.
-detail::LmEnd t2b_lm(TipToBase& prob, const IkOptions& o, int budget, IkSummary* sum,
+numerics::LmEnd t2b_lm(TipToBase& prob, const IkOptions& o, int budget, IkSummary* sum,
                      TipToBaseRun* run, bool have_r) {
-  detail::LmStats st;
-  const detail::LmSettings ls = t2b_settings(o, budget);
-  const detail::LmEnd end = detail::levenberg_marquardt(prob, ls, &run->z, &run->r, &run->J, have_r,
+  numerics::LmStats st;
+  const numerics::LmSettings ls = t2b_settings(o, budget);
+  const numerics::LmEnd end = numerics::levenberg_marquardt(prob, ls, &run->z, &run->r, &run->J, have_r,
                                                         false, &st);
   sum->iterations += st.iterations;
   if (sum->initial_residual < 0 && run->r.size()) sum->initial_residual = inf_norm(run->r);
   run->have_point = run->have_point || st.residuals + st.jacobians > 0;
-  run->converged = end == detail::LmEnd::converged;
+  run->converged = end == numerics::LmEnd::converged;
   return end;
 }
 
@@ -983,8 +881,8 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
       if (!run->converged && !have_r) run->z = z0;
     }
     if (run->converged) return true;
-    const detail::LmEnd end = t2b_lm(prob, o, o.max_iterations, sum, run, have_r);
-    if (end == detail::LmEnd::converged) return true;
+    const numerics::LmEnd end = t2b_lm(prob, o, o.max_iterations, sum, run, have_r);
+    if (end == numerics::LmEnd::converged) return true;
     if (o.plain_newton) return false;
   }
   // 2. Cold start from the unloaded arcs.
@@ -997,7 +895,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   feed0 = std::clamp(feed0, 0.0, o.max_feed);
   TipToBaseRun cold;
   cold.z = prob.to_z(mu0, feed0);
-  if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == detail::LmEnd::converged) {
+  if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == numerics::LmEnd::converged) {
     *run = cold;
     return true;
   }
@@ -1016,12 +914,12 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   bool ok = false;
   if (loaded) {
     prob.set(unloaded, p_n, R_n);
-    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == detail::LmEnd::converged;
+    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == numerics::LmEnd::converged;
   }
   if (!ok) {
     const double l_s = std::clamp(p_n.z() - robot.flexible_length(), 0.0, o.max_feed);
     const Eigen::Vector3d p_s(0, 0, l_s + robot.flexible_length());
-    const Eigen::Vector3d w = detail::so3_log(R_n);
+    const Eigen::Vector3d w = so3_log(R_n);
     c0.z = prob.to_z(std::vector<Eigen::Vector2d>(2, Eigen::Vector2d::Zero()), l_s);
     prob.set(unloaded, p_s, Eigen::Matrix3d::Identity());
     c0.r.resize(0);
@@ -1041,7 +939,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   if (ok) {
     // Re-evaluate at the final conditions so that the current point is this solve's.
     c0.converged = false;
-    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == detail::LmEnd::converged;
+    ok = t2b_lm(prob, o, o.max_iterations, sum, &c0, false) == numerics::LmEnd::converged;
   }
   if (ok || !run->have_point) *run = ok ? c0 : cold;
   return ok;
@@ -1127,7 +1025,7 @@ IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& c, 
         sol.alpha[i] = (P.U_ring[i] - P.U0) - robot.spec().segments[i].rod_total_length * sol.mu[i];
       }
       // The rigid motion taking the integrated base frame onto (0, Rz(phi)).
-      const Eigen::Matrix3d Rc = detail::rot_z_t(sol.base_rotation) * P.R0.transpose();
+      const Eigen::Matrix3d Rc = rot_z(sol.base_rotation) * P.R0.transpose();
       sol.reached.R = Rc * cc.target.R;
       sol.reached.p = Rc * (cc.target.p - P.p0);
       sol.position_error = (sol.reached.p - cc.target.p).norm();
@@ -1293,96 +1191,6 @@ bool pose_jacobian(const Robot& robot, const FkSolution& fk, IkFrame frame, cons
                    Eigen::MatrixXd* dpose_dq) {
   if (!fk.summary.ok() || fk.x.size() != robot.num_unknowns()) return false;
   return ift_pose_jacobian(robot, fk.conditions, o.integrator, o.steps_per_region, fk.x, frame, dpose_dq) > 0;
-}
-
-// ---- The paper's test path ------------------------------------------------------------
-
-std::vector<Pose> paper_path_targets(const PaperPathOptions& o) {
-  // Corners in the plane, from the start (midpoint of the edge y = 0) around the rectangle.
-  const double a = 0.5 * o.width, d = o.depth;
-  const Eigen::Vector2d pts[6] = {{0, 0}, {a, 0}, {a, -d}, {-a, -d}, {-a, 0}, {0, 0}};
-  const double perim = 2 * (o.width + o.depth);
-  std::vector<Pose> out;
-  out.reserve(std::max(o.count, 0));
-  for (int k = 0; k < o.count; ++k) {
-    double s = std::fmod(k * o.spacing, perim);
-    Eigen::Vector2d q = pts[0];
-    for (int e = 0; e < 5; ++e) {
-      const double len = (pts[e + 1] - pts[e]).norm();
-      if (s <= len || e == 4) {
-        q = pts[e] + (pts[e + 1] - pts[e]) * (len > 0 ? std::min(s / len, 1.0) : 0.0);
-        break;
-      }
-      s -= len;
-    }
-    Pose P;
-    P.p = Eigen::Vector3d(q.x(), q.y(), o.height);
-    out.push_back(P);
-  }
-  return out;
-}
-
-PaperPath make_paper_path(const Robot& robot, IkWorkspace& ws, const PaperPathOptions& o,
-                          const IkOptions& ik) {
-  PaperPath out;
-  auto reachable = [&](double h, std::string* why) {
-    PaperPathOptions po = o;
-    po.height = h;
-    const std::vector<Pose> targets = paper_path_targets(po);
-    for (int loaded = 0; loaded < 2; ++loaded) {
-      IkGuess g;
-      bool have = false;
-      for (std::size_t k = 0; k < targets.size(); ++k) {
-        IkConditions c;
-        c.target.p = targets[k].p;
-        c.target.R = targets[k].R;
-        if (loaded) c.loads.tip_force = o.tip_force;
-        const IkSolution s = solve_ik(robot, ws, c, have ? &g : nullptr, ik);
-        if (!s.summary.ok()) {
-          char buf[256];
-          std::snprintf(buf, sizeof buf, "target %zu [%.4g, %.4g, %.4g] mm%s: %s", k,
-                        targets[k].p.x() * 1e3, targets[k].p.y() * 1e3, targets[k].p.z() * 1e3,
-                        loaded ? " (loaded)" : "", s.summary.message.c_str());
-          *why = buf;
-          return false;
-        }
-        g = s.as_guess();
-        have = true;
-      }
-    }
-    out.targets = targets;
-    return true;
-  };
-  std::string why, first_why;
-  const int kmax = o.height_step > 0 ? static_cast<int>(std::floor(o.max_height_change / o.height_step + 1e-9)) : 0;
-  for (int k = 0; k <= kmax; ++k) {
-    for (int sign : {+1, -1}) {
-      if (k == 0 && sign < 0) continue;
-      const double h = o.height + sign * k * o.height_step;
-      if (reachable(h, &why)) {
-        out.height = h;
-        out.reachable = true;
-        out.fell_back = k > 0;
-        char buf[512];
-        if (k == 0) {
-          std::snprintf(buf, sizeof buf, "every target reachable at the requested height %.4g mm, "
-                        "unloaded and with the tip load", h * 1e3);
-        } else {
-          std::snprintf(buf, sizeof buf, "the requested height %.4g mm is not reachable (%s); the "
-                        "nearest reachable height is %.4g mm", o.height * 1e3, first_why.c_str(), h * 1e3);
-        }
-        out.message = buf;
-        return out;
-      }
-      if (k == 0) first_why = why;
-    }
-  }
-  out.targets = paper_path_targets(o);
-  out.height = o.height;
-  out.message = "no height within " + std::to_string(o.max_height_change * 1e3) +
-                " mm of the requested one makes every target reachable; at the requested height: " +
-                first_why;
-  return out;
 }
 
 }  // namespace vcmap

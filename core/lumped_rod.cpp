@@ -11,6 +11,8 @@
 #include "core/cc.hpp"
 #include "core/conditions.hpp"
 #include "core/dual.hpp"
+#include "core/numerics/newton.hpp"
+#include "core/numerics/rk4.hpp"
 #include "core/so3.hpp"
 #include "core/vcm.hpp"
 
@@ -59,13 +61,9 @@ bool rod_shoot(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodL
   const double h = rod.length / steps;
   const Eigen::Vector3d& fe = L.distributed_force;
   const Eigen::Vector3d& le = L.distributed_moment;
-  for (int k = 0; k < steps; ++k) {
-    rod_rhs(rod, fe, le, y, &k1);
-    tmp = y; tmp.axpy(0.5 * h, k1); rod_rhs(rod, fe, le, tmp, &k2);
-    tmp = y; tmp.axpy(0.5 * h, k2); rod_rhs(rod, fe, le, tmp, &k3);
-    tmp = y; tmp.axpy(h, k3);       rod_rhs(rod, fe, le, tmp, &k4);
-    y.axpy(h / 6.0, k1).axpy(h / 3.0, k2).axpy(h / 3.0, k3).axpy(h / 6.0, k4);
-  }
+  const auto f = [&](const RodState<T>& s, RodState<T>* ds) { rod_rhs(rod, fe, le, s, ds); };
+  const auto add = [](RodState<T>* s, double a, const RodState<T>& d) { s->axpy(a, d); };
+  for (int k = 0; k < steps; ++k) numerics::rk4_step(h, &y, &k1, &k2, &k3, &k4, &tmp, f, add);
   // Rod end: the end load plus the end-effector tip load carried by the rigid lever.
   const Vec3<T> lever = y.R.col(2) * rod.end_effector_length;
   const Vec3<T> F = (L.end_force + L.tip_force).template cast<T>();
@@ -176,65 +174,84 @@ bool LumpedRodOptions::IsValid(std::string* error) const {
 
 namespace {
 
-/// Damped Newton (exact AD Jacobian, backtracking on the scaled residual) from `sol->x`.
-/// Accumulates counts in sol->summary and sets its status and message.
+/// The clamped rod's shooting problem for numerics::damped_newton: exact AD Jacobian (kept
+/// in sol->jacobian with d tip / dx, tip and end pose of the last linearization), merit
+/// |r / scale|^2, convergence on max |r| / scale.
+struct LumpedNewtonProblem {
+  using Vector = Vector6d;
+  const LumpedRod& rod;
+  const Eigen::Matrix3d& R0;
+  const LumpedRodLoads& loads;
+  const LumpedRodOptions& opt;
+  const Vector6d& scale;
+  LumpedRodSolution* sol;
+  double res = 0;  ///< max |r| / scale at the last linearization
+
+  bool linearize(const Vector6d& x, Vector6d* r) {
+    if (!rod_derivatives(rod, R0, loads, opt.steps, x, r, &sol->jacobian, &sol->dtip_dx,
+                         &sol->tip, &sol->end)) {
+      return false;
+    }
+    ++sol->summary.integrations;
+    ++sol->summary.jacobian_evaluations;
+    return true;
+  }
+  bool done(const Vector6d& r) {
+    res = r.cwiseQuotient(scale).cwiseAbs().maxCoeff();
+    if (sol->summary.initial_residual < 0) sol->summary.initial_residual = res;
+    sol->summary.residual = res;
+    return res <= opt.tolerance;
+  }
+  bool step(const Vector6d& r, Vector6d* dx) const {
+    *dx = -sol->jacobian.partialPivLu().solve(r);
+    return dx->allFinite();
+  }
+  bool residual(const Vector6d& x, Vector6d* r) {
+    ++sol->summary.integrations;
+    return rod_residual(rod, R0, loads, opt.steps, x, r);
+  }
+  double merit(const Vector6d& r) const { return r.cwiseQuotient(scale).squaredNorm(); }
+};
+
+/// Damped Newton (exact AD Jacobian, backtracking on the scaled residual) from `sol->x`,
+/// by the shared driver of core/numerics/newton.hpp. Accumulates counts in sol->summary
+/// and sets its status and message.
 void lumped_newton(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodLoads& loads,
                    const LumpedRodOptions& opt, const Vector6d& scale, LumpedRodSolution* sol) {
   SolveSummary& sum = sol->summary;
-  Vector6d& x = sol->x;
-  Vector6d r, rt;
-  int iterations = 0;
-  for (;;) {
-    if (!rod_derivatives(rod, R0, loads, opt.steps, x, &r, &sol->jacobian, &sol->dtip_dx,
-                         &sol->tip, &sol->end)) {
+  LumpedNewtonProblem prob{rod, R0, loads, opt, scale, sol};
+  numerics::NewtonSettings ns;
+  ns.max_iterations = opt.max_iterations;
+  ns.max_backtracks = 40;
+  ns.armijo = 1e-4;
+  numerics::NewtonStats st;
+  const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, &sol->x, &st);
+  sum.iterations += st.iterations;
+  const double res = prob.res;
+  switch (end) {
+    case numerics::NewtonEnd::failed_evaluation:
       sum.status = SolveStatus::diverged;
       sum.message = "diverged: the integration gave non-finite values";
       return;
-    }
-    ++sum.integrations;
-    ++sum.jacobian_evaluations;
-    const double res = r.cwiseQuotient(scale).cwiseAbs().maxCoeff();
-    if (sum.initial_residual < 0) sum.initial_residual = res;
-    sum.residual = res;
-    if (res <= opt.tolerance) {
+    case numerics::NewtonEnd::converged:
       sum.status = SolveStatus::converged;
       sum.message = fmt("converged: max |r|/scale = %.3g <= %.3g after %d iterations", res,
                         opt.tolerance, sum.iterations);
       return;
-    }
-    if (iterations >= opt.max_iterations) {
+    case numerics::NewtonEnd::max_iterations:
       sum.status = SolveStatus::max_iterations;
       sum.message = fmt("no convergence: max |r|/scale = %.3g > %.3g after %d iterations", res,
                         opt.tolerance, sum.iterations);
       return;
-    }
-    ++iterations;
-    ++sum.iterations;
-    const Vector6d dx = -sol->jacobian.partialPivLu().solve(r);
-    if (!dx.allFinite()) {
+    case numerics::NewtonEnd::singular:
       sum.status = SolveStatus::diverged;
       sum.message = "diverged: singular shooting Jacobian";
       return;
-    }
-    const double f0 = r.cwiseQuotient(scale).squaredNorm();
-    double t = 1.0;
-    bool accepted = false;
-    for (int k = 0; k < 40; ++k, t *= 0.5) {
-      const Vector6d xt = x + t * dx;
-      ++sum.integrations;
-      if (rod_residual(rod, R0, loads, opt.steps, xt, &rt) &&
-          rt.cwiseQuotient(scale).squaredNorm() < (1.0 - 1e-4 * t) * f0) {
-        x = xt;
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
+    case numerics::NewtonEnd::no_decrease:
       sum.status = SolveStatus::diverged;
       sum.message = fmt("diverged: no step reduces the residual (max |r|/scale = %.3g, "
                         "tolerance %.3g) after %d iterations", res, opt.tolerance, sum.iterations);
       return;
-    }
   }
 }
 
@@ -426,7 +443,7 @@ LumpedComparison compare_with_lumped_rod(const Robot& robot, const FkSolution& v
     return out;
   }
   out.rod = lumped_rod_of_segment(robot, 0);
-  const Eigen::Matrix3d R0 = Eigen::AngleAxisd(rc.base_rotation, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R0 = rot_z_angle_axis(rc.base_rotation);
   LumpedRodLoads pre;
   pre.tip_force = rc.tip_force;
   pre.tip_moment = rc.tip_moment;
@@ -457,70 +474,6 @@ LumpedComparison compare_with_lumped_rod(const Robot& robot, const FkSolution& v
   out.ok = true;
   out.message = "ok";
   return out;
-}
-
-RobotSpec fig7_segment_spec(const Fig7Study& study, double length) {
-  RobotSpec s;
-  s.name = "Fig. 7 segment";
-  SegmentSpec seg;
-  seg.length = length;
-  seg.rod_total_length = study.routing_length + length;
-  seg.material = study.material;
-  for (int j = 0; j < study.rods; ++j) {
-    seg.rods.push_back({2.0 * std::numbers::pi * j / study.rods, study.pitch_radius});
-  }
-  s.segments.push_back(seg);
-  return s;
-}
-
-std::vector<Fig7Point> run_fig7_study(const Fig7Study& study) {
-  std::string err;
-  if (!study.fk.IsValid(&err)) throw InputError("fig7 study: fk options: " + err);
-  if (!study.lumped.IsValid(&err)) throw InputError("fig7 study: lumped-rod options: " + err);
-  if (!study.stiffness.IsValid(&err)) throw InputError("fig7 study: stiffness options: " + err);
-  if (study.lengths.empty() || study.bend_angles.empty()) {
-    throw InputError("fig7 study: lengths and bend_angles must not be empty");
-  }
-  if (!(study.routing_length >= 0)) {
-    throw InputError("fig7 study: routing_length = " + std::to_string(study.routing_length) +
-                     " is invalid: expected >= 0 [m]");
-  }
-  std::vector<Fig7Point> pts;
-  for (double L : study.lengths) {
-    const Robot robot(fig7_segment_spec(study, L), "fig7 study");
-    Workspace ws(robot);
-    StiffnessWorkspace sws(robot);
-    const SegmentConstants& k = robot.segment(0);
-    // c = EA rho^2 / (2 EI L_all) for evenly spaced rods (docs/model.md §13).
-    const double c = k.EA * study.pitch_radius * study.pitch_radius /
-                     (2.0 * k.EI * robot.spec().segments[0].rod_total_length);
-    std::optional<FkGuess> guess;
-    for (double th : study.bend_angles) {
-      Fig7Point pt;
-      pt.length = L;
-      pt.bend_angle = th;
-      pt.commanded_angle = th * (1.0 + c * L) / (c * L);
-      Conditions cond;
-      cond.actuation = Actuation::configuration({pt.commanded_angle}, {study.bend_direction});
-      const FkSolution vc = solve_fk(robot, ws, cond, guess ? &*guess : nullptr, study.fk);
-      pt.vc_status = vc.summary.status;
-      if (vc.summary.ok()) {
-        pt.achieved_angle = rotation_angle_between(Eigen::Matrix3d::Identity(), vc.tip.R);
-        vcm_compliance(robot, sws, vc, study.fk, study.stiffness, &pt.vc);
-        pt.lumped = compare_with_lumped_rod(robot, vc, study.lumped, study.stiffness);
-        LumpedRodOptions follower = study.lumped;
-        follower.follower_couple = true;
-        const LumpedComparison alt = compare_with_lumped_rod(robot, vc, follower, study.stiffness);
-        if (alt.ok) pt.lumped_follower_directional = alt.compliance.directional;
-        guess = vc.as_guess();
-      } else {
-        pt.vc.message = vc.summary.message;
-        guess.reset();
-      }
-      pts.push_back(std::move(pt));
-    }
-  }
-  return pts;
 }
 
 }  // namespace vcmap
