@@ -1,0 +1,39 @@
+// Result objects of the Python API: attribute bags (pybind11 dynamic attributes) filled
+// by the solve functions; FkResult also keeps what it needs to sample shapes on demand.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "common.hpp"
+#include "core/fk.hpp"
+
+namespace vcmap::py_bind {
+
+struct Result {
+  virtual ~Result() = default;
+};
+struct FkResult : Result {
+  std::shared_ptr<const Robot> robot;
+  FkOptions options;
+  FkSolution solution;
+  std::vector<double> samples;                  ///< the default shape samples (101)
+  std::vector<Eigen::Vector3d> shape, cc_shape;  ///< at `samples`
+};
+struct StiffnessResult : Result {};
+struct IkResult : Result {};
+struct DisksResult : Result {};
+
+/// Makes a result of type T (shared_ptr held) and returns it as a Python object with the
+/// attributes of `attrs` set.
+template <class T>
+py::object make_result(std::shared_ptr<T> r, const py::dict& attrs) {
+  py::object o = py::cast(std::shared_ptr<Result>(std::move(r)));
+  for (const auto& kv : attrs) py::setattr(o, kv.first, kv.second);
+  return o;
+}
+
+/// types.SimpleNamespace(**d), for nested parts of a result (e.g. IkResult.cc).
+py::object namespace_of(const py::dict& d);
+
+}  // namespace vcmap::py_bind
