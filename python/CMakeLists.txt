@@ -14,7 +14,8 @@ endif()
 set_target_properties(vcmap_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 file(GLOB VCMAP_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-pybind11_add_module(vcmap_python MODULE ${VCMAP_PYTHON_SOURCES})
+# NO_EXTRAS: no LTO (its serial LTRANS note is noise on this machine) and no stripping.
+pybind11_add_module(vcmap_python MODULE NO_EXTRAS ${VCMAP_PYTHON_SOURCES})
 set(VCMAP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
 set_target_properties(vcmap_python PROPERTIES
   OUTPUT_NAME _core

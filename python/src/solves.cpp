@@ -60,7 +60,7 @@ py::array_t<double> positions_array(const std::vector<Pose>& poses) {
 py::object rod_list(const std::vector<Eigen::VectorXd>& q) {
   py::list l;
   for (const auto& v : q) l.append(to_array(Eigen::VectorXd(v)));
-  return std::move(l);
+  return l;
 }
 py::array_t<double> mat6(const Matrix6d& M) { return to_array(Eigen::MatrixXd(M)); }
 
@@ -525,13 +525,16 @@ py::object disks(const py::object& robot_arg, const SolveArgs& a, const py::obje
 }
 
 std::string result_repr(const py::object& self) {
-  std::string s = "<vcmap." + py::str(py::type::handle_of(self).attr("__name__")).cast<std::string>();
+  std::string s = "<vcmap.";
+  s.append(py::str(py::type::handle_of(self).attr("__name__")).cast<std::string>());
   const py::dict d = self.attr("__dict__");
   for (const char* key : {"status", "method", "tip_position", "theta", "feed", "directional_stiffness",
                           "discrepancy_position", "position_error", "tip_distance"}) {
-    if (d.contains(key)) s += " " + std::string(key) + "=" + py::repr(d[key]).cast<std::string>();
+    if (!d.contains(key)) continue;
+    s.append(" ").append(key).append("=").append(py::repr(d[key]).cast<std::string>());
   }
-  return s + ">";
+  s.append(">");
+  return s;
 }
 
 }  // namespace
