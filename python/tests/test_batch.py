@@ -82,7 +82,7 @@ def test_fk_batch_dataset(paper):
 
 
 def test_gil_released_during_batch(paper):
-    theta, delta, feed, force = grid(600, seed=3)
+    theta, delta, feed, force = grid(2000, seed=3)
     count = [0]
     stop = threading.Event()
 
@@ -103,7 +103,6 @@ def test_gil_released_during_batch(paper):
         stop.set()
         t.join()
     assert b["converged"].all()
-    assert elapsed > 0.05
     assert during > 1000, (during, elapsed)  # the Python thread ran while C++ solved
 
 

@@ -118,3 +118,11 @@ def test_from_yaml_message_equals_cli(tmp_path, cli):
     p = subprocess.run([cli, "fk", "--robot", str(path)], capture_output=True, text=True)
     assert p.returncode == 2
     assert str(e.value) in p.stderr
+
+
+def test_docstrings_with_units():
+    for f in (vcmap.fk, vcmap.stiffness, vcmap.ik, vcmap.disks, vcmap.fk_batch, vcmap.ik_batch):
+        doc = f.__doc__
+        assert doc and "[m]" in doc and "[rad]" in doc, f.__name__
+    for cls in (vcmap.Robot, vcmap.FkResult, vcmap.StiffnessResult, vcmap.IkResult, vcmap.DisksResult):
+        assert cls.__doc__ and len(cls.__doc__) > 100, cls.__name__
