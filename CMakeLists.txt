@@ -14,13 +14,14 @@ option(VCMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(VCMAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VCMAP_BUILD_BENCH "Build the vcmap-bench Google Benchmark executable" ON)
 # The Python module (python/): on by default when Debian's pybind11 (pybind11-dev) and the
-# development files of /usr/bin/python3 (python3-dev) are found.
+# development files of /usr/bin/python3 (python3-dev) are found, except in sanitizer
+# builds (an ASan-instrumented extension cannot be loaded into the plain interpreter).
 if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3)
 endif()
 find_package(Python3 QUIET COMPONENTS Interpreter Development)
 find_package(pybind11 CONFIG QUIET)
-if(Python3_FOUND AND pybind11_FOUND)
+if(Python3_FOUND AND pybind11_FOUND AND NOT VCMAP_SANITIZE)
   set(VCMAP_PYTHON_DEFAULT ON)
 else()
   set(VCMAP_PYTHON_DEFAULT OFF)

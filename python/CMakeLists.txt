@@ -30,7 +30,7 @@ foreach(py ${VCMAP_PYTHON_PY})
   configure_file(${py} ${VCMAP_PYTHON_DIR}/vcmap/${name} COPYONLY)
 endforeach()
 
-if(VCMAP_BUILD_TESTS)
+if(VCMAP_BUILD_TESTS AND NOT VCMAP_SANITIZE)
   # pytest (Debian's python3-pytest) on the built package: ctest -L python.
   add_test(NAME python_pytest
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Builds the Python module (and the CLI its tests compare messages with) into ./build and
 # runs the pytest suite of python/tests on /usr/bin/python3 (Debian's python3-pytest),
-# time-boxed. Extra arguments go to pytest (e.g. -k batch).
+# time-boxed (10 minutes). Installs what is missing first (scripts/setup.sh). Extra
+# arguments go to pytest (e.g. -k batch). Same as `ctest --test-dir build -L python`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc 2>/dev/null || echo 2)
-if [ ! -f build/CMakeCache.txt ]; then
-  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DVCMAP_PYTHON=ON >/dev/null
-fi
+bash scripts/setup.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DVCMAP_PYTHON=ON >/dev/null
 cmake --build build -j"$jobs" --target vcmap_python vcmap
 export PYTHONPATH="$PWD/build/python${PYTHONPATH:+:$PYTHONPATH}"
 export VCMAP_EXE="$PWD/build/analyzer/vcmap" VCMAP_SOURCE_DIR="$PWD"

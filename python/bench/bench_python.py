@@ -1,8 +1,7 @@
 """Benchmark of the Python layer (README "Python", benchmark):
 
-1. Per-call overhead of vcmap.fk over the C++ work it does: the same cold solve (VC,
-   CC, 101 shape samples, discrepancy) timed per point inside fk_batch (threads=1,
-   warm_start=False, identical points), against vcmap.fk called from Python.
+1. Per-call overhead of vcmap.fk over the C++ work it does: the wall time of a call
+   minus the C++ time it reports (FkResult.seconds: solve, CC, discrepancy).
 2. fk_batch points/s against `vcmap run` on the points of the default study (paper
    robot, 8,856 points, rows of 41 theta1 values = chunks of 41), both in this run.
 
@@ -24,22 +23,28 @@ robot = vcmap.Robot.paper()
 kw = dict(theta=[np.radians(50), np.radians(60)], delta=[np.radians(30), np.radians(150)],
           feed=0.04, tip_force=[0, 0.02 * 9.80665, 0])
 
-# 1. overhead per call
-M = 400
-b = vcmap.fk_batch(robot, theta=np.tile(kw["theta"], (M, 1)), delta=np.tile(kw["delta"], (M, 1)),
-                   feed=kw["feed"], tip_force=kw["tip_force"], threads=1, warm_start=False, samples=101)
-per_point = b["seconds"] / M
+# 1. overhead per call: wall time of vcmap.fk minus the C++ time it reports (r.seconds:
+# workspace, solve, CC, discrepancy), i.e. argument conversion and result building.
+M = 300
 for _ in range(20):
     vcmap.fk(robot, **kw)
-best = []
-for rep in range(3):
+wall, cpp = [], []
+for _ in range(M):
     t0 = time.perf_counter()
-    for _ in range(M // 4):
-        vcmap.fk(robot, **kw)
-    best.append((time.perf_counter() - t0) / (M // 4))
-per_call = min(best)
-print(f"fk: {per_call * 1e6:.1f} us per vcmap.fk call, {per_point * 1e6:.1f} us per point in C++ "
-      f"(fk_batch, same work): overhead {(per_call - per_point) * 1e6:.1f} us per call")
+    r = vcmap.fk(robot, **kw)
+    wall.append(time.perf_counter() - t0)
+    cpp.append(r.seconds)
+wall, cpp = np.array(wall), np.array(cpp)
+over = np.median(wall - cpp)
+print(f"fk: median {np.median(wall) * 1e6:.1f} us per vcmap.fk call, of which C++ {np.median(cpp) * 1e6:.1f} us: "
+      f"overhead {over * 1e6:.1f} us per call (samples=101 default shape outputs)")
+r_min = vcmap.fk(robot, samples=2, **kw)
+wall2 = []
+for _ in range(M):
+    t0 = time.perf_counter()
+    r = vcmap.fk(robot, samples=2, **kw)
+    wall2.append(time.perf_counter() - t0 - r.seconds)
+print(f"fk(samples=2): overhead {np.median(wall2) * 1e6:.1f} us per call")
 
 # 2. fk_batch vs vcmap run on the default study's points
 g = 9.80665

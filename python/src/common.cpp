@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -195,41 +196,45 @@ FkOptions options_from_args(const SolveArgs& a) {
 
 py::array_t<double> to_array(const Eigen::Vector3d& v) {
   py::array_t<double> a(3);
-  for (int k = 0; k < 3; ++k) a.mutable_at(k) = v[k];
+  std::copy(v.data(), v.data() + 3, a.mutable_data());
   return a;
 }
 py::array_t<double> to_array(const Eigen::Matrix3d& R) {
   py::array_t<double> a({3, 3});
+  double* d = a.mutable_data();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) a.mutable_at(r, c) = R(r, c);
+    for (int c = 0; c < 3; ++c) d[3 * r + c] = R(r, c);
   return a;
 }
 py::array_t<double> to_array(const Eigen::MatrixXd& M) {
   py::array_t<double> a({static_cast<py::ssize_t>(M.rows()), static_cast<py::ssize_t>(M.cols())});
+  double* d = a.mutable_data();
   for (Eigen::Index r = 0; r < M.rows(); ++r)
-    for (Eigen::Index c = 0; c < M.cols(); ++c) a.mutable_at(r, c) = M(r, c);
+    for (Eigen::Index c = 0; c < M.cols(); ++c) d[r * M.cols() + c] = M(r, c);
   return a;
 }
 py::array_t<double> to_array(const Eigen::VectorXd& v) {
   py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
-  for (Eigen::Index k = 0; k < v.size(); ++k) a.mutable_at(k) = v[k];
+  std::copy(v.data(), v.data() + v.size(), a.mutable_data());
   return a;
 }
 py::array_t<double> to_array(const std::vector<double>& v) {
   py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
-  for (std::size_t k = 0; k < v.size(); ++k) a.mutable_at(k) = v[k];
+  std::copy(v.begin(), v.end(), a.mutable_data());
   return a;
 }
 py::array_t<double> points_array(const std::vector<Eigen::Vector3d>& p) {
   py::array_t<double> a({static_cast<py::ssize_t>(p.size()), py::ssize_t{3}});
+  double* d = a.mutable_data();
   for (std::size_t k = 0; k < p.size(); ++k)
-    for (int c = 0; c < 3; ++c) a.mutable_at(k, c) = p[k][c];
+    for (int c = 0; c < 3; ++c) d[3 * k + c] = p[k][c];
   return a;
 }
 py::array_t<double> pairs_array(const std::vector<Eigen::Vector2d>& p) {
   py::array_t<double> a({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+  double* d = a.mutable_data();
   for (std::size_t k = 0; k < p.size(); ++k)
-    for (int c = 0; c < 2; ++c) a.mutable_at(k, c) = p[k][c];
+    for (int c = 0; c < 2; ++c) d[2 * k + c] = p[k][c];
   return a;
 }
 py::array_t<double> nan_array(std::vector<py::ssize_t> shape) {

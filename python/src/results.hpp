@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common.hpp"
+#include "core/cc.hpp"
 #include "core/fk.hpp"
 
 namespace vcmap::py_bind {
@@ -13,12 +14,18 @@ namespace vcmap::py_bind {
 struct Result {
   virtual ~Result() = default;
 };
+/// The arrays of an FkResult are built on first access (then cached as attributes), so
+/// that a call costs only what is read.
 struct FkResult : Result {
   std::shared_ptr<const Robot> robot;
   FkOptions options;
   FkSolution solution;
+  CcSolution cc;
   std::vector<double> samples;                  ///< the default shape samples (101)
-  std::vector<Eigen::Vector3d> shape, cc_shape;  ///< at `samples`
+  /// The names built on demand by lazy(), in to_dict() order.
+  static const std::vector<std::string>& lazy_names();
+  /// The value of lazy attribute `name`; throws AttributeError for any other name.
+  py::object lazy(const std::string& name) const;
 };
 struct StiffnessResult : Result {};
 struct IkResult : Result {};
@@ -29,7 +36,7 @@ struct DisksResult : Result {};
 template <class T>
 py::object make_result(std::shared_ptr<T> r, const py::dict& attrs) {
   py::object o = py::cast(std::shared_ptr<Result>(std::move(r)));
-  for (const auto& kv : attrs) py::setattr(o, kv.first, kv.second);
+  o.attr("__dict__").attr("update")(attrs);
   return o;
 }
 

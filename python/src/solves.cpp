@@ -130,6 +130,7 @@ py::object fk(const py::object& robot_arg, const SolveArgs& a, const py::object&
   FkOutputs outs;
   outs.shape_samples = r->samples;
   outs.assumption3 = true;
+  const auto t0 = std::chrono::steady_clock::now();
   Workspace ws(robot);
   FkSolution vc;
   {
@@ -142,49 +143,71 @@ py::object fk(const py::object& robot_arg, const SolveArgs& a, const py::object&
   if (!solve_cc(robot, c, &cc, &err, outs.shape_samples)) throw InputError(err);
   const bool ok = vc.summary.ok();
   const Discrepancy d = ok ? discrepancy(vc, cc) : Discrepancy{NAN, NAN, NAN};
-  const int n = robot.num_segments();
+  // The C++ work of the call (solve, CC, discrepancy), for the overhead benchmark.
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   py::dict at;
   at["status"] = to_string(vc.summary.status);
   at["converged"] = ok;
-  at["tip_position"] = ok ? to_array(vc.tip.p) : nan_array({3});
-  at["tip_rotation"] = ok ? to_array(vc.tip.R) : nan_array({3, 3});
-  at["n0"] = to_array(vc.n0);
-  at["m0"] = to_array(vc.m0);
-  at["mu"] = pairs_array(vc.mu);
-  at["alpha"] = pairs_array(vc.conditions.alpha);
   at["feed"] = vc.conditions.feed;
   at["base_rotation"] = vc.conditions.base_rotation;
-  at["ring_positions"] = ok ? py::object(positions_array(vc.rings)) : py::object(nan_array({n, 3}));
-  at["ring_rotations"] = ok ? py::object(rotations_array(vc.rings)) : py::object(nan_array({n, 3, 3}));
-  py::list rings;
-  for (const Pose& p : vc.rings) {
-    py::dict rd;
-    rd["position"] = to_array(p.p);
-    rd["rotation"] = to_array(p.R);
-    rings.append(rd);
-  }
-  at["rings"] = rings;
   at["assumption3_error"] = vc.assumption3_error;
-  at["cc_tip_position"] = to_array(cc.tip.p);
-  at["cc_tip_rotation"] = to_array(cc.tip.R);
-  at["cc_ring_positions"] = positions_array(cc.rings);
-  at["cc_theta"] = to_array(cc.theta);
-  at["cc_delta"] = to_array(cc.delta);
   at["discrepancy_position"] = d.position;
   at["discrepancy_angle"] = d.angle;
   at["discrepancy_shape"] = d.shape;
-  at["sigma"] = to_array(r->samples);
-  at["solver"] = summary_dict(vc.summary);
-  r->shape = vc.shape;
-  r->cc_shape = cc.shape;
+  at["seconds"] = seconds;
   r->solution = std::move(vc);
+  r->cc = std::move(cc);
   return make_result(r, at);
 }
+
+}  // namespace
+
+const std::vector<std::string>& FkResult::lazy_names() {
+  static const std::vector<std::string> names = {
+      "tip_position", "tip_rotation", "n0", "m0", "mu", "alpha", "ring_positions", "ring_rotations",
+      "rings", "cc_tip_position", "cc_tip_rotation", "cc_ring_positions", "cc_theta", "cc_delta",
+      "sigma", "solver"};
+  return names;
+}
+
+py::object FkResult::lazy(const std::string& name) const {
+  const FkSolution& vc = solution;
+  const bool ok = vc.summary.ok();
+  const py::ssize_t n = robot->num_segments();
+  if (name == "tip_position") return ok ? to_array(vc.tip.p) : nan_array({3});
+  if (name == "tip_rotation") return ok ? to_array(vc.tip.R) : nan_array({3, 3});
+  if (name == "n0") return to_array(vc.n0);
+  if (name == "m0") return to_array(vc.m0);
+  if (name == "mu") return pairs_array(vc.mu);
+  if (name == "alpha") return pairs_array(vc.conditions.alpha);
+  if (name == "ring_positions") return ok ? positions_array(vc.rings) : nan_array({n, 3});
+  if (name == "ring_rotations") return ok ? rotations_array(vc.rings) : nan_array({n, 3, 3});
+  if (name == "rings") {
+    py::list rings;
+    for (const Pose& p : vc.rings) {
+      py::dict rd;
+      rd["position"] = to_array(p.p);
+      rd["rotation"] = to_array(p.R);
+      rings.append(rd);
+    }
+    return rings;
+  }
+  if (name == "cc_tip_position") return to_array(cc.tip.p);
+  if (name == "cc_tip_rotation") return to_array(cc.tip.R);
+  if (name == "cc_ring_positions") return positions_array(cc.rings);
+  if (name == "cc_theta") return to_array(cc.theta);
+  if (name == "cc_delta") return to_array(cc.delta);
+  if (name == "sigma") return to_array(samples);
+  if (name == "solver") return summary_dict(vc.summary);
+  throw py::attribute_error("'FkResult' object has no attribute '" + name + "'");
+}
+
+namespace {
 
 py::array_t<double> fk_shape(const FkResult& r, const py::object& samples_arg) {
   const std::vector<double> s = given(samples_arg) ? samples_of(samples_arg) : r.samples;
   if (!r.solution.summary.ok()) return nan_array({static_cast<py::ssize_t>(s.size()), 3});
-  if (s == r.samples) return points_array(r.shape);
+  if (s == r.samples) return points_array(r.solution.shape);
   // Re-solve from the converged point itself (no Newton step; one recording integration).
   const FkGuess g = r.solution.as_guess();
   FkOutputs outs;
@@ -201,7 +224,7 @@ py::array_t<double> fk_shape(const FkResult& r, const py::object& samples_arg) {
 
 py::array_t<double> fk_cc_shape(const FkResult& r, const py::object& samples_arg) {
   const std::vector<double> s = given(samples_arg) ? samples_of(samples_arg) : r.samples;
-  if (s == r.samples) return points_array(r.cc_shape);
+  if (s == r.samples) return points_array(r.cc.shape);
   return points_array(solve_cc(*r.robot, r.solution.conditions, s).shape);
 }
 
@@ -527,11 +550,10 @@ py::object disks(const py::object& robot_arg, const SolveArgs& a, const py::obje
 std::string result_repr(const py::object& self) {
   std::string s = "<vcmap.";
   s.append(py::str(py::type::handle_of(self).attr("__name__")).cast<std::string>());
-  const py::dict d = self.attr("__dict__");
   for (const char* key : {"status", "method", "tip_position", "theta", "feed", "directional_stiffness",
                           "discrepancy_position", "position_error", "tip_distance"}) {
-    if (!d.contains(key)) continue;
-    s.append(" ").append(key).append("=").append(py::repr(d[key]).cast<std::string>());
+    if (!py::hasattr(self, key)) continue;
+    s.append(" ").append(key).append("=").append(py::repr(self.attr(key)).cast<std::string>());
   }
   s.append(">");
   return s;
@@ -554,7 +576,26 @@ alpha (n, 2) [rad], feed [m], base_rotation [rad], assumption3_error [-]; CC mod
 cc_tip_position, cc_tip_rotation, cc_ring_positions, cc_theta, cc_delta; discrepancy_position
 [m], discrepancy_angle [rad], discrepancy_shape [m] (max over `sigma`, 101 samples);
 solver (dict: status, iterations, integrations, jacobian_evaluations, initial_residual,
-residual, message). Physical outputs are NaN when the solve did not converge.)doc")
+residual, message); seconds: wall-clock time of the C++ work (solve, CC, discrepancy).
+Physical outputs are NaN when the solve did not converge.)doc")
+      .def("__getattr__",
+           [](const py::object& self, const std::string& name) {
+             py::object v = self.cast<const FkResult&>().lazy(name);
+             py::setattr(self, name.c_str(), v);  // cached: built once
+             return v;
+           })
+      .def("__dir__",
+           [](const py::object& self) {
+             py::list names = py::module_::import("builtins").attr("object").attr("__dir__")(self);
+             for (const std::string& k : FkResult::lazy_names()) names.append(k);
+             return py::module_::import("builtins").attr("sorted")(py::set(names));
+           })
+      .def("to_dict",
+           [](const py::object& self) {
+             for (const std::string& k : FkResult::lazy_names()) py::object v = self.attr(k.c_str());
+             return py::dict(self.attr("__dict__"));
+           },
+           "The attributes as a dict (a copy).")
       .def("shape", &fk_shape, py::arg("samples") = py::none(),
            "VC backbone positions (K, 3) [m] at normalised arc lengths sigma in [0, 1] over stem, "
            "segments and end effector: samples=K evenly spaced, or a sequence of sigma "

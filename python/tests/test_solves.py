@@ -53,6 +53,11 @@ def test_rotation_orthonormal_and_equilibrium(paper):
     np.testing.assert_allclose(r.shape()[-1], r.tip_position, atol=1e-12)
     assert r.cc_shape(5).shape == (5, 3)
     assert set(r.solver) >= {"status", "iterations", "integrations", "residual", "message"}
+    d = r.to_dict()
+    assert {"tip_position", "tip_rotation", "rings", "solver", "cc_tip_position", "sigma"} <= set(d)
+    assert "ring_positions" in dir(r) and "FkResult" in repr(r)
+    with pytest.raises(AttributeError):
+        r.no_such_attribute
     assert r.discrepancy_position > 0 and r.discrepancy_angle > 0
     assert r.discrepancy_shape >= r.discrepancy_position - 1e-15
 
