@@ -96,16 +96,6 @@ std::string describe_failures(StudyKind kind, const std::array<std::size_t, 4>& 
 
 // output_layout(): grids/output_catalogue.cpp.
 
-std::size_t expected_output_bytes(const Study& study, const StudySchema& layout) {
-  std::size_t b = study.point_count() * layout.bytes_per_point();
-  for (const GridAxis& a : study.axes) b += 8 * a.size();
-  for (const TrailingDim& d : layout.trailing) {
-    b += 8 * d.coords.size();
-    for (const std::string& l : d.labels) b += l.size() + 1;
-  }
-  return b + study.row_count();  // done mask
-}
-
 void RowResult::reset(const StudySchema& layout) {
   assign(layout);
   status_counts.fill(0);

@@ -34,6 +34,7 @@
 #include "core/fk.hpp"
 #include "core/ik.hpp"
 #include "core/robot.hpp"
+#include "grids/output_catalogue.hpp"
 #include "grids/schema.hpp"
 #include "grids/study.hpp"
 
@@ -45,15 +46,6 @@ const char* to_string(Backend b);
 /// "tbb" or "openmp"; nullopt otherwise.
 std::optional<Backend> parse_backend(std::string_view text);
 
-/// The output of `study`: its axes (zipped parameters after the first are named in the
-/// axis long_name), trailing dimensions and the outputs of the catalogue
-/// (grids/output_catalogue.hpp) the study stores, in catalogue order, then one variable
-/// per zipped parameter after the first; no global attributes.
-StudySchema output_layout(const Study& study);
-
-/// Uncompressed size of a study's output: every variable over every point, the axis and
-/// trailing coordinates and the done mask [bytes].
-std::size_t expected_output_bytes(const Study& study, const StudySchema& layout);
 
 /// The results of one row: a column per layout variable (RowBuffer), plus what the
 /// engine reports about the row.

@@ -289,6 +289,16 @@ StudySchema output_layout(const Study& s) {
   return L;
 }
 
+std::size_t expected_output_bytes(const Study& study, const StudySchema& layout) {
+  std::size_t b = study.point_count() * layout.bytes_per_point();
+  for (const GridAxis& a : study.axes) b += 8 * a.size();
+  for (const TrailingDim& d : layout.trailing) {
+    b += 8 * d.coords.size();
+    for (const std::string& l : d.labels) b += l.size() + 1;
+  }
+  return b + study.row_count();  // done mask
+}
+
 void bind_output_slots(const StudySchema& layout, OutputSlots* slots) {
   // By name over both kinds (a name has one slot): a slot is -1 unless the layout has it.
   for (const OutputEntry& e : kOutputs) slots->*e.slot = layout.index(e.name);

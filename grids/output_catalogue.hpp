@@ -7,7 +7,7 @@
 //   * output_layout()          the variables of a study, in catalogue order (declared in
 //                              engine.hpp, defined here),
 //   * bind_output_slots()      the engine's column indices (Engine::Columns),
-//   * reserved_output_names()  the names an axis must not take (grids/study.cpp).
+//   * reserved_output_names()  the names an axis must not take (grids/reserved_names.hpp).
 //
 // Adding an output is one kOutputs entry (and, for a new slot, one OutputSlots field)
 // plus the code that fills it in the engine.
@@ -18,7 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "grids/engine.hpp"
+#include "grids/reserved_names.hpp"
+#include "grids/schema.hpp"
 #include "grids/study.hpp"
 
 namespace vcmap::grid {
@@ -73,14 +74,21 @@ struct TrailingEntry {
   const char* long_name;
 };
 
+/// The output of `study`: its axes (zipped parameters after the first are named in the
+/// axis long_name), trailing dimensions and the outputs of the catalogue
+/// (grids/output_catalogue.hpp) the study stores, in catalogue order, then one variable
+/// per zipped parameter after the first; no global attributes.
+StudySchema output_layout(const Study& study);
+
+/// Uncompressed size of a study's output: every variable over every point, the axis and
+/// trailing coordinates and the done mask [bytes].
+std::size_t expected_output_bytes(const Study& study, const StudySchema& layout);
+
 std::span<const OutputEntry> output_catalogue();
 std::span<const TrailingEntry> trailing_catalogue();
 
 /// Sets every slot to the index of its output in `layout` (-1 if not stored).
 void bind_output_slots(const StudySchema& layout, OutputSlots* slots);
 
-/// Names an axis must not take: every output of either kind (but the free IK feed and
-/// base rotation), every trailing dimension, the writer's done mask, and cc_iterations.
-const std::set<std::string>& reserved_output_names();
 
 }  // namespace vcmap::grid

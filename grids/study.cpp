@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "core/config.hpp"
-#include "grids/output_catalogue.hpp"
+#include "grids/reserved_names.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"
 

@@ -115,7 +115,7 @@ std::shared_ptr<const Robot> robot_of(const py::handle& h) {
 }
 
 void bind_robot(py::module_& m) {
-  py::class_<PyRobot>(m, "Robot", R"doc(A validated, immutable robot (MODEL.md section 1).
+  py::class_<PyRobot>(m, "Robot", R"doc(A validated, immutable robot (docs/model.md §3).
 
 Build one with Robot.paper(), Robot.from_yaml(path), Robot.from_yaml_string(text) or
 Robot.from_dict(d); all go through the C++ config parser (schema:

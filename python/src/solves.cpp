@@ -102,7 +102,7 @@ constexpr const char* kConditionsDoc = R"doc(
 Conditions (keyword-only; numbers are SI, strings may carry the CLI's unit suffixes,
 e.g. "30deg", "5mm", "20g" = the weight of 20 g):
   theta, delta       per-segment bend angle and direction [rad] (sequence or "30deg,45deg";
-                     default 0), the CC-equivalent actuation of MODEL.md 5
+                     default 0), the CC-equivalent actuation of docs/model.md §4
   rods               instead of theta/delta: rod displacements [m], one sequence per
                      segment (or "q11,q12,...;q21,..."), < 0 pulled
   feed               stem feed l [m] (default: the robot's)

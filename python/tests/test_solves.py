@@ -21,7 +21,7 @@ def test_straight_robot_at_zero_actuation(paper):
 
 
 def test_single_segment_closed_form(single):
-    """MODEL.md 9: one segment, no load, no stem: a circular arc with
+    """docs/model.md §13: one segment, no load, no stem: a circular arc with
     theta_VC = theta_CC * cL / (1 + cL), c = EA rho^2 / (2 EI L_all)."""
     seg = single.segments[0]
     d, rho, L, Lall = seg["rod_diameter"], seg["pitch_radii"][0], seg["length"], seg["rod_total_length"]
