@@ -118,6 +118,188 @@ std::size_t copy_done_rows(MpiStudyWriter& writer, const fs::path& partial, cons
   }
 }
 
+/// The ranks of the job and how each computes.
+struct Job {
+  MPI_Comm comm = MPI_COMM_WORLD;
+  int rank = 0, size = 1;
+  int threads = 1;  ///< per rank
+  grid::Distribution dist = grid::Distribution::dynamic;
+  std::string note;  ///< a distribution fallback, for RunStart
+};
+
+Job make_job(const MpiSession& session, const RunOptions& options) {
+  Job job;
+  int local_size = 1;
+  MPI_Comm_rank(job.comm, &job.rank);
+  MPI_Comm_size(job.comm, &job.size);
+  MPI_Comm node;
+  MPI_Comm_split_type(job.comm, MPI_COMM_TYPE_SHARED, job.rank, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &local_size);
+  MPI_Comm_free(&node);
+  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  job.threads = options.threads > 0 ? options.threads : std::max(1, hw / local_size);
+  const auto dist = grid::parse_distribution(options.distribution);
+  if (!dist) throw OutputError("distribution \"" + options.distribution + "\": expected static or dynamic");
+  job.dist = *dist;
+  if (job.dist == grid::Distribution::dynamic && session.provided() < MPI_THREAD_MULTIPLE && job.size > 1) {
+    job.note = "note: the MPI library gives no MPI_THREAD_MULTIPLE; using static distribution";
+    job.dist = grid::Distribution::static_blocks;
+  }
+  return job;
+}
+
+/// Where the job writes: the .partial, or for resume a fresh layout next to it
+/// (HDF5 1.10's collective filtered writes hung on a file whose chunks were partly
+/// written serially) that replaces the .partial once the done rows are copied in.
+struct Files {
+  fs::path output, partial, resume_base, layout;
+  Files(const fs::path& out, bool resume) : output(out), partial(partial_path_for(out)), resume_base(out) {
+    resume_base += ".mpi";
+    layout = resume ? partial_path_for(resume_base) : partial;
+  }
+};
+
+/// Phase 1: rank 0 lays out the file, every rank gets the done mask. False on the other
+/// ranks when rank 0 failed (rank 0 rethrows its error).
+bool lay_out_everywhere(const Job& job, const Files& f, const StudySchema& schema, const RunOptions& options,
+                        std::vector<std::uint8_t>* done) {
+  int code = 0;
+  std::exception_ptr error;
+  if (job.rank == 0) {
+    try {
+      lay_out(f.output, f.resume_base, schema, options, done);
+    } catch (...) {
+      code = 1;
+      error = std::current_exception();
+    }
+  }
+  MPI_Bcast(&code, 1, MPI_INT, 0, job.comm);
+  if (code != 0) {
+    if (job.rank == 0) std::rethrow_exception(error);
+    return false;
+  }
+  MPI_Bcast(done->data(), static_cast<int>(done->size()), MPI_UINT8_T, 0, job.comm);
+  return true;
+}
+
+/// What phase 2 leaves for the report.
+struct Computed {
+  grid::RunSummary sum;
+  std::size_t rows_written = 0;  ///< rows written by all ranks this run
+  std::size_t rows_done = 0;     ///< rows marked done in the file
+  MpiWriterStats stats;
+  double wall = 0;
+};
+
+/// Phase 2, every rank: computes its rows and writes them collectively in rounds.
+Computed compute_and_write(const Job& job, const Files& f, const grid::Study& study, const grid::Engine& engine,
+                           const StudySchema& schema, const RunOptions& options, const std::vector<std::uint8_t>& done,
+                           const std::vector<std::size_t>& rows, std::atomic<bool>* stop, RunObserver& obs) {
+  const auto t0 = std::chrono::steady_clock::now();
+  MpiWriterOptions mo;
+  mo.flush_interval = std::chrono::duration<double>(options.flush_interval);
+  // One round per flush interval: every collective write costs each rank a fixed
+  // synchronisation, so rounds are as rare as the flush policy allows (memory is bounded
+  // by MpiWriterOptions::max_pending_bytes).
+  mo.round_interval = mo.flush_interval;
+  Computed c;
+  std::size_t copied_rows = 0;  // resume: done rows copied from the interrupted file
+  MpiStudyWriter writer(job.comm, f.layout, schema,
+                        options.resume ? std::vector<std::uint8_t>(done.size(), 0) : done, mo);
+  if (options.resume) {
+    copied_rows = copy_done_rows(writer, f.partial, schema, done, job.rank, job.size);
+    if (job.rank == 0) {
+      std::error_code ec;
+      fs::rename(f.layout, f.partial, ec);  // the open file moves with its name
+      if (ec)
+        throw OutputError("cannot replace '" + f.partial.string() + "' by '" + f.layout.string() + "': " + ec.message());
+    }
+  }
+  std::unique_ptr<grid::SharedRowCounter> counter;
+  if (job.dist == grid::Distribution::dynamic) counter = std::make_unique<grid::SharedRowCounter>(job.comm, rows.size());
+  auto do_round = [&](bool finished) {
+    const MpiStudyWriter::RoundResult r = writer.round(finished, stop->load());
+    if (r.stop && !stop->load()) stop->store(true);
+    c.rows_written = r.rows_total - copied_rows;
+    if (job.rank == 0) {
+      grid::Progress p;
+      p.rows_done = c.rows_written;
+      p.rows_total = rows.size();
+      p.points_done = c.rows_written * study.row_length();
+      p.points_total = rows.size() * study.row_length();
+      p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      p.status_known = false;
+      obs.progress(p);
+    }
+    return r;
+  };
+  std::vector<ConstBuffer> views;
+  auto sink = [&](const grid::RowResult& r) {
+    r.views(&views);
+    writer.add(r.row, std::span<const ConstBuffer>(views));
+    if (writer.wants_round()) do_round(false);
+  };
+  auto progress = [&](const grid::Progress&) {
+    if (writer.wants_round()) do_round(false);
+  };
+  grid::EngineOptions eo;
+  eo.backend = options.backend;
+  eo.threads = job.threads;
+  if (counter) {
+    grid::RowSource next = [&]() -> std::optional<std::size_t> {
+      const std::optional<std::size_t> i = counter->claim();
+      if (!i) return std::nullopt;
+      return rows[*i];
+    };
+    c.sum = engine.run(next, rows.size() / job.size, eo, sink, progress, stop);
+  } else {
+    const auto [b, e] = grid::static_block(rows.size(), job.rank, job.size);
+    const std::vector<std::size_t> mine(rows.begin() + b, rows.begin() + e);
+    c.sum = engine.run(mine, eo, sink, progress, stop);
+  }
+  while (!do_round(true).all_finished) {
+  }
+  counter.reset();  // collective
+  writer.close();
+  c.rows_done = writer.rows_done();
+  c.stats = writer.stats();
+  c.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return c;
+}
+
+/// The figures of every rank and the status counts of all, on rank 0.
+void gather_figures(const Job& job, const Computed& c, RunReport* rep) {
+  const MpiWriterStats& st = c.stats;
+  double mine[6] = {static_cast<double>(c.sum.rows_done), c.sum.wall_seconds, st.write_seconds, st.flush_seconds,
+                    st.wait_seconds, static_cast<double>(st.bytes_written)};
+  std::vector<double> all(6 * static_cast<std::size_t>(job.size));
+  MPI_Gather(mine, 6, MPI_DOUBLE, all.data(), 6, MPI_DOUBLE, 0, job.comm);
+  unsigned long long counts[4], total_counts[4];
+  for (int k = 0; k < 4; ++k) counts[k] = c.sum.status_counts[k];
+  MPI_Reduce(counts, total_counts, 4, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, job.comm);
+  if (job.rank != 0) return;
+  for (int k = 0; k < 4; ++k) rep->status_counts[k] = static_cast<std::size_t>(total_counts[k]);
+  for (int r = 0; r < job.size; ++r) {
+    const double* a = &all[6 * static_cast<std::size_t>(r)];
+    rep->rank_figures.push_back({a[0], a[1], a[2], a[3], a[4], a[5]});
+  }
+}
+
+RunStart start_info(const Job& job, const grid::Study& study, const Files& f, const RunOptions& options,
+                    std::size_t rows) {
+  RunStart start;
+  start.note = job.note;
+  start.study = &study;
+  start.partial = f.partial;
+  start.rows = rows;
+  start.resume = options.resume;
+  start.threads = job.threads;
+  start.backend = options.backend;
+  start.ranks = job.size;
+  start.distribution = grid::to_string(job.dist);
+  return start;
+}
+
 }  // namespace
 
 namespace detail {
@@ -130,194 +312,59 @@ RunReport run_study_mpi(const grid::Study& study, const grid::Engine& engine, St
   prctl(PR_SET_PDEATHSIG, SIGKILL);
   if (getppid() != launcher) _exit(128 + SIGKILL);
   MpiSession session;
-  MPI_Comm comm = MPI_COMM_WORLD;
-  int rank = 0, size = 1, local_size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  {
-    MPI_Comm node;
-    MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &node);
-    MPI_Comm_size(node, &local_size);
-    MPI_Comm_free(&node);
-  }
-  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int threads = options.threads > 0 ? options.threads : std::max(1, hw / local_size);
-  auto dist = grid::parse_distribution(options.distribution);
-  if (!dist) throw OutputError("distribution \"" + options.distribution + "\": expected static or dynamic");
-  RunStart start;
-  if (*dist == grid::Distribution::dynamic && session.provided() < MPI_THREAD_MULTIPLE && size > 1) {
-    start.note = "note: the MPI library gives no MPI_THREAD_MULTIPLE; using static distribution";
-    dist = grid::Distribution::static_blocks;
-  }
-  grid::set_attribute(&schema.attributes, "threads", static_cast<std::int64_t>(threads));
-  grid::set_attribute(&schema.attributes, "mpi_ranks", static_cast<std::int64_t>(size));
-  grid::set_attribute(&schema.attributes, "distribution", std::string(grid::to_string(*dist)));
-
-  // Resume: the ranks write into a fresh layout (HDF5 1.10's collective filtered writes
-  // hung on a file whose chunks were partly written serially), copy the done rows of the
-  // interrupted run into it together, and rank 0 then renames it to the .partial.
-  std::vector<std::uint8_t> done(study.row_count(), 0);
-  const fs::path partial = partial_path_for(output);
-  fs::path resume_base = output;
-  resume_base += ".mpi";
-  const fs::path layout = options.resume ? partial_path_for(resume_base) : partial;
-  int code = 0;
-  std::exception_ptr error;
-  if (rank == 0) {
-    try {
-      lay_out(output, resume_base, schema, options, &done);
-    } catch (...) {
-      code = 1;
-      error = std::current_exception();
-    }
-  }
-  MPI_Bcast(&code, 1, MPI_INT, 0, comm);
+  const Job job = make_job(session, options);
+  grid::set_attribute(&schema.attributes, "threads", static_cast<std::int64_t>(job.threads));
+  grid::set_attribute(&schema.attributes, "mpi_ranks", static_cast<std::int64_t>(job.size));
+  grid::set_attribute(&schema.attributes, "distribution", std::string(grid::to_string(job.dist)));
+  const Files f(output, options.resume);
   RunReport rep;
-  rep.primary = rank == 0;
+  rep.primary = job.rank == 0;
   rep.output = output;
-  rep.partial = partial;
-  if (code != 0) {
-    if (rank == 0) std::rethrow_exception(error);
+  rep.partial = f.partial;
+  std::vector<std::uint8_t> done(study.row_count(), 0);
+  if (!lay_out_everywhere(job, f, schema, options, &done)) {
     rep.outcome = RunReport::Outcome::failed_elsewhere;
     return rep;
   }
-  MPI_Bcast(done.data(), static_cast<int>(done.size()), MPI_UINT8_T, 0, comm);
   std::vector<std::size_t> rows;
   for (std::size_t r = 0; r < done.size(); ++r)
     if (!done[r]) rows.push_back(r);
-
-  if (rank == 0) {
-    start.study = &study;
-    start.partial = partial;
-    start.rows = rows.size();
-    start.resume = options.resume;
-    start.threads = threads;
-    start.backend = options.backend;
-    start.ranks = size;
-    start.distribution = grid::to_string(*dist);
-    obs.started(start);
-  }
+  if (job.rank == 0) obs.started(start_info(job, study, f, options, rows.size()));
 
   // Rank 0 holds the serial writer's lock on the file for the whole parallel phase, so
   // a second resume of the study is refused.
   std::optional<FileLock> lock;
-  if (rank == 0) lock = FileLock::try_lock(layout);
-
-  // Phase 2, every rank: compute and write collectively.
-  const auto t0 = std::chrono::steady_clock::now();
-  MpiWriterOptions mo;
-  mo.flush_interval = std::chrono::duration<double>(options.flush_interval);
-  // One round per flush interval: every collective write costs each rank a fixed
-  // synchronisation, so rounds are as rare as the flush policy allows (memory is bounded
-  // by MpiWriterOptions::max_pending_bytes).
-  mo.round_interval = mo.flush_interval;
+  if (job.rank == 0) lock = FileLock::try_lock(f.layout);
   std::atomic<bool> local_stop{false};
   std::atomic<bool>* stop = options.stop ? options.stop : &local_stop;
-  grid::RunSummary sum;
-  std::size_t rows_total_done = 0;
-  std::size_t copied_rows = 0;  ///< resume: done rows copied from the interrupted file
-  std::optional<MpiStudyWriter> writer;
+  Computed c;
   try {
-    writer.emplace(comm, layout, schema, options.resume ? std::vector<std::uint8_t>(done.size(), 0) : done, mo);
-    if (options.resume) {
-      copied_rows = copy_done_rows(*writer, partial, schema, done, rank, size);
-      if (rank == 0) {
-        std::error_code ec;
-        fs::rename(layout, partial, ec);  // the open file moves with its name
-        if (ec)
-          throw OutputError("cannot replace '" + partial.string() + "' by '" + layout.string() + "': " + ec.message());
-      }
-    }
-    std::unique_ptr<grid::SharedRowCounter> counter;
-    if (*dist == grid::Distribution::dynamic) counter = std::make_unique<grid::SharedRowCounter>(comm, rows.size());
-
-    auto do_round = [&](bool finished) {
-      const MpiStudyWriter::RoundResult r = writer->round(finished, stop->load());
-      if (r.stop && !stop->load()) stop->store(true);
-      rows_total_done = r.rows_total - copied_rows;
-      if (rank == 0) {
-        grid::Progress p;
-        p.rows_done = rows_total_done;
-        p.rows_total = rows.size();
-        p.points_done = rows_total_done * study.row_length();
-        p.points_total = rows.size() * study.row_length();
-        p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        p.status_known = false;
-        obs.progress(p);
-      }
-      return r;
-    };
-    std::vector<ConstBuffer> views;
-    auto sink = [&](const grid::RowResult& r) {
-      r.views(&views);
-      writer->add(r.row, std::span<const ConstBuffer>(views));
-      if (writer->wants_round()) do_round(false);
-    };
-    auto progress = [&](const grid::Progress&) {
-      if (writer->wants_round()) do_round(false);
-    };
-    grid::EngineOptions eo;
-    eo.backend = options.backend;
-    eo.threads = threads;
-    if (counter) {
-      grid::RowSource next = [&]() -> std::optional<std::size_t> {
-        const std::optional<std::size_t> i = counter->claim();
-        if (!i) return std::nullopt;
-        return rows[*i];
-      };
-      sum = engine.run(next, rows.size() / size, eo, sink, progress, stop);
-    } else {
-      const auto [b, e] = grid::static_block(rows.size(), rank, size);
-      const std::vector<std::size_t> mine(rows.begin() + b, rows.begin() + e);
-      sum = engine.run(mine, eo, sink, progress, stop);
-    }
-    while (!do_round(true).all_finished) {
-    }
-    counter.reset();  // collective
-    writer->close();
+    c = compute_and_write(job, f, study, engine, schema, options, done, rows, stop, obs);
   } catch (const std::exception& e) {
-    obs.rank_error(rank, size, e.what());
-    MPI_Abort(comm, 2);
+    obs.rank_error(job.rank, job.size, e.what());
+    MPI_Abort(job.comm, 2);
     throw;
   }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (rank == 0) obs.computed();
-
-  // Figures of every rank, for the summary and the benchmark script.
-  const MpiWriterStats& st = writer->stats();
-  double mine[6] = {static_cast<double>(sum.rows_done), sum.wall_seconds, st.write_seconds, st.flush_seconds,
-                    st.wait_seconds, static_cast<double>(st.bytes_written)};
-  std::vector<double> all(6 * static_cast<std::size_t>(size));
-  MPI_Gather(mine, 6, MPI_DOUBLE, all.data(), 6, MPI_DOUBLE, 0, comm);
-  unsigned long long counts[4], total_counts[4];
-  for (int k = 0; k < 4; ++k) counts[k] = sum.status_counts[k];
-  MPI_Reduce(counts, total_counts, 4, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, comm);
-  rep.rows_done = writer->rows_done();
+  if (job.rank == 0) obs.computed();
+  gather_figures(job, c, &rep);
   const bool stopped = stop->load();
-  writer.reset();
-
   rep.outcome = stopped ? RunReport::Outcome::interrupted : RunReport::Outcome::completed;
+  rep.rows_done = c.rows_done;
   rep.resumed = options.resume;
   rep.rows_planned = rows.size();
-  rep.rows_this_run = rows_total_done;
+  rep.rows_this_run = c.rows_written;
   rep.row_count = study.row_count();
-  rep.points_this_run = rows_total_done * study.row_length();
-  rep.wall_seconds = wall;
-  rep.threads = threads;
-  rep.ranks = size;
+  rep.points_this_run = c.rows_written * study.row_length();
+  rep.wall_seconds = c.wall;
+  rep.threads = job.threads;
+  rep.ranks = job.size;
   rep.backend = options.backend;
-  rep.distribution = grid::to_string(*dist);
-  if (rank != 0) return rep;
-
-  for (int k = 0; k < 4; ++k) rep.status_counts[k] = static_cast<std::size_t>(total_counts[k]);
+  rep.distribution = grid::to_string(job.dist);
+  if (job.rank != 0) return rep;
   rep.failures = grid::describe_failures(study.kind, rep.status_counts);
-  for (int r = 0; r < size; ++r) {
-    const double* a = &all[6 * static_cast<std::size_t>(r)];
-    rep.rank_figures.push_back({a[0], a[1], a[2], a[3], a[4], a[5]});
-  }
   if (stopped) return rep;
-  finalize_study_file(partial, output, {{"end_time", iso_time_now()}, {"wall_time_seconds", wall}}, rep.rows_done,
-                      study.row_count(), options.force);
+  finalize_study_file(f.partial, output, {{"end_time", iso_time_now()}, {"wall_time_seconds", c.wall}},
+                      rep.rows_done, study.row_count(), options.force);
   rep.xmf = write_sidecar(engine, output);
   return rep;
 }
