@@ -11,7 +11,7 @@ endif()
 
 # The extension is a shared object, so the static core it links must be position
 # independent (-fPIC; no effect on results: x86-64 floating point does not depend on it).
-set_target_properties(vcmap_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(vcmap_core vcmap_paper PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 file(GLOB VCMAP_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 # NO_EXTRAS: no LTO (its serial LTRANS note is noise on this machine) and no stripping.
@@ -21,7 +21,7 @@ set_target_properties(vcmap_python PROPERTIES
   OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${VCMAP_PYTHON_DIR}/vcmap)
 target_include_directories(vcmap_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(vcmap_python PRIVATE vcmap_core TBB::tbb Threads::Threads)
+target_link_libraries(vcmap_python PRIVATE vcmap_core vcmap_paper TBB::tbb Threads::Threads)
 
 # The pure-Python layer, copied next to the extension (re-copied when it changes).
 file(GLOB VCMAP_PYTHON_PY CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vcmap/*.py)

@@ -8,6 +8,7 @@
 #include "common.hpp"
 #include "core/config.hpp"
 #include "core/disk_model.hpp"
+#include "core/paper/fig8.hpp"
 
 namespace vcmap::py_bind {
 
