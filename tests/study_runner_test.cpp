@@ -31,6 +31,21 @@ outputs:
   discrepancy: true
 )";
 
+/// 24 rows: enough that a run stopped after its first row has rows left whatever the
+/// engine's queue holds (at most 2 x threads + 2 rows beyond the one delivered).
+constexpr const char* kLongStudy = R"(
+name: runner test, many rows
+axes:
+  - {param: feed, values: [0mm, 20mm, 40mm]}
+  - {param: delta1, linspace: [0deg, 315deg, 8]}
+  - {param: theta1, linspace: [0deg, 90deg, 5]}
+conditions:
+  theta: [0deg, 30deg]
+outputs:
+  solver: true
+  tip: true
+)";
+
 grid::Study study(const std::string& text = kStudy) { return grid::load_study_yaml(text, "runner.yaml"); }
 
 /// Every dataset of `a` and `b` equal to the byte.
@@ -108,7 +123,7 @@ TEST(StudyRunner, SameBytesForAnyThreadCountAndBackend) {
 
 TEST(StudyRunner, StoppedRunResumesIntoTheUninterruptedFile) {
   TempDir dir;
-  const grid::Study s = study();
+  const grid::Study s = study(kLongStudy);
   RunOptions o;
   o.threads = 1;
   run_study(s, dir / "full.h5", o);
