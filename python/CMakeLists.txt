@@ -9,9 +9,14 @@ if(NOT pybind11_FOUND)
   find_package(pybind11 CONFIG REQUIRED)
 endif()
 
-# The extension is a shared object, so the static core it links must be position
-# independent (-fPIC; no effect on results: x86-64 floating point does not depend on it).
-set_target_properties(vcmap_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The extension is a shared object, so the static libraries it links (core, grids and the
+# HDF5 outputs of run_study) must be position independent (-fPIC, only in builds with
+# VCMAP_PYTHON=ON; no effect on results: x86-64 floating point does not depend on it).
+set_target_properties(vcmap_core vcmap_grids PROPERTIES POSITION_INDEPENDENT_CODE ON)
+get_target_property(VCMAP_OUTPUTS_TYPE vcmap_outputs TYPE)
+if(VCMAP_OUTPUTS_TYPE STREQUAL "STATIC_LIBRARY")
+  set_target_properties(vcmap_outputs PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
 
 file(GLOB VCMAP_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 # NO_EXTRAS: no LTO (its serial LTRANS note is noise on this machine) and no stripping.
@@ -21,7 +26,7 @@ set_target_properties(vcmap_python PROPERTIES
   OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${VCMAP_PYTHON_DIR}/vcmap)
 target_include_directories(vcmap_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(vcmap_python PRIVATE vcmap_core TBB::tbb Threads::Threads)
+target_link_libraries(vcmap_python PRIVATE vcmap_outputs vcmap_core TBB::tbb Threads::Threads)
 
 # The pure-Python layer, copied next to the extension (re-copied when it changes).
 file(GLOB VCMAP_PYTHON_PY CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vcmap/*.py)

@@ -8,7 +8,7 @@ pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev libomp-dev nlohmann-json3-dev
   python3-numpy python3-h5py python3-matplotlib python3-xarray python3-netcdf4
   python3-h5netcdf netcdf-bin
-  python3-dev pybind11-dev python3-pybind11 python3-pytest
+  python3-dev pybind11-dev python3-pybind11 python3-pytest python3-yaml
   libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
 )
 missing=()

@@ -39,6 +39,10 @@ const PyRobot& paper_robot();
 /// so validation and messages are those of a file named `source`.
 PyRobot robot_from_dict(const py::handle& d, const std::string& source);
 
+/// YAML text of a Python dict in one of the config schemas (robot, study): maps, lists,
+/// numbers written exactly, strings as given (unit suffixes reach the C++ parser).
+std::string yaml_text_of_dict(const py::handle& d);
+
 /// True for None (an argument that was not given).
 inline bool given(const py::handle& h) { return h && !h.is_none(); }
 
@@ -98,5 +102,6 @@ py::dict summary_dict(const SolveSummary& s);
 void bind_robot(py::module_& m);
 void bind_solves(py::module_& m);
 void bind_batches(py::module_& m);
+void bind_studies(py::module_& m);
 
 }  // namespace vcmap::py_bind

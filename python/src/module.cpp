@@ -45,4 +45,5 @@ mean their weight under standard gravity ("20g" -> 0.196 N).)doc");
   bind_robot(m);
   bind_solves(m);
   bind_batches(m);
+  bind_studies(m);
 }

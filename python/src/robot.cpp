@@ -92,6 +92,12 @@ const PyRobot& paper_robot() {
   return robot;
 }
 
+std::string yaml_text_of_dict(const py::handle& d) {
+  YAML::Emitter out;
+  out << to_node(d, "", 0);
+  return std::string(out.c_str()) + "\n";
+}
+
 PyRobot robot_from_dict(const py::handle& d, const std::string& source) {
   if (!py::isinstance<py::dict>(d)) {
     throw InputError(source + ": expected a dict in the robot config schema (configs/paper_robot.yaml), got a " +

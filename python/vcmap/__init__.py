@@ -17,7 +17,8 @@ message; a solve that does not converge is a status, not an exception.
     b = vcmap.fk_batch(robot, theta=thetas, delta=deltas, threads=2)   # dict of arrays
 
 Functions: fk, stiffness, ik, disks (single solves, result objects), fk_batch, ik_batch
-(parallel batches, dicts of numpy arrays), parse_quantity; classes: Robot, FkResult,
+(parallel batches, dicts of numpy arrays), run_study (a study into its HDF5 file, returned
+as an xarray.Dataset), validate (a study's size), parse_quantity; classes: Robot, FkResult,
 StiffnessResult, IkResult, DisksResult; helpers: batch_to_dataset (xarray).
 """
 
@@ -39,12 +40,14 @@ from ._core import (  # noqa: F401  (re-exported API)
     parse_quantity,
     standard_gravity,
     stiffness,
+    validate,
 )
+from ._core import _run_study
 
 __all__ = [
     "Robot", "fk", "stiffness", "ik", "disks", "fk_batch", "ik_batch", "parse_quantity",
     "batch_to_dataset", "InputError", "Result", "FkResult", "StiffnessResult", "IkResult",
-    "DisksResult", "__version__", "git_revision", "standard_gravity",
+    "DisksResult", "__version__", "git_revision", "standard_gravity", "run_study", "validate",
 ]
 
 _DIMS = {
@@ -86,3 +89,97 @@ def batch_to_dataset(batch, coords=None):
     if "seconds" in batch:
         ds.attrs["seconds"] = batch["seconds"]
     return ds
+
+
+class _TextProgress:
+    """progress=True of run_study: one line on sys.stderr, redrawn in place ("\\r") on a
+    terminal, else printed about every 5 s; ended when the compute phase is over."""
+
+    def __init__(self, interval=5.0):
+        import sys
+        self._stream = sys.stderr
+        try:
+            self._tty = self._stream.isatty()
+        except (AttributeError, ValueError):
+            self._tty = False
+        self._interval = interval
+        self._last = None
+
+    def __call__(self, p):
+        import sys
+        self._stream = sys.stderr
+        total = p["points_total"] or 1
+        done_pts = p["points_done"]
+        el = p["elapsed"]
+        rate = done_pts / el if el > 0 else 0.0
+        left = (p["points_total"] - done_pts) / rate if rate > 0 else float("nan")
+        line = "vcmap: %d/%d rows, %d/%d points (%.1f %%), %.1f s, %.0f points/s" % (
+            p["rows_done"], p["rows_total"], done_pts, p["points_total"], 100.0 * done_pts / total, el, rate)
+        if not p["done"] and left == left:
+            line += ", ~%.0f s left" % left
+        if self._tty:
+            self._stream.write("\r" + line + "\033[K" + ("\n" if p["done"] else ""))
+            self._stream.flush()
+        elif p["done"] or self._last is None or el - self._last >= self._interval:
+            self._last = el
+            self._stream.write(line + "\n")
+            self._stream.flush()
+
+
+def _load_dataset(path):
+    import xarray as xr
+
+    errors = []
+    for engine in ("h5netcdf", "netcdf4"):
+        try:
+            return xr.load_dataset(path, engine=engine)
+        except (ImportError, ValueError) as e:  # engine not installed
+            errors.append("%s: %s" % (engine, e))
+    raise OSError("cannot open %s with xarray (%s)" % (path, "; ".join(errors)))
+
+
+def run_study(study, out, threads=None, backend="tbb", resume=False, force=False, progress=True, deflate=4,
+              flush_interval=5.0):
+    """Runs a study into the HDF5 file `out` and returns it as an xarray.Dataset (in memory).
+
+    The C++ study runner of `vcmap run` does the work (GIL released), so the file is the
+    one `vcmap run STUDY -o OUT` writes: every dataset identical to the bit, for any
+    thread count (docs/hdf5-layout.md); only the provenance attributes (history, host,
+    start_time, threads, ...) differ. `history` records "python: vcmap.run_study(...)".
+
+    study: a study YAML path (str or os.PathLike), YAML text, or a dict in the study
+        schema (configs/studies/*.yaml; relative robot paths against the current
+        directory). A one-line str ending in .yaml/.yml or naming a file is a path.
+    out: the output file; written as OUT.partial and renamed when complete.
+    threads: worker threads (None: all cores). backend: "tbb" or "openmp".
+    resume: continue an interrupted OUT.partial (refused with ValueError when the study,
+        robot or solver options changed). force: overwrite OUT / discard a .partial.
+    progress: True (default) a text progress line on sys.stderr; False/None nothing; or
+        a callable called on the calling thread about every 200 ms with a dict
+        (rows_done, rows_total, points_done, points_total of this run, elapsed [s],
+        status_counts {status: points}, done: True once at the end of the compute phase).
+        An exception it raises stops the run (the .partial is kept) and is re-raised.
+    deflate: deflate level 0..9 of the datasets. flush_interval: flush the file at
+        least this often [s].
+
+    Ctrl-C (KeyboardInterrupt) stops the run as SIGINT stops `vcmap run`: the rows in
+    flight are finished and written, OUT.partial is kept, and KeyboardInterrupt is
+    raised; run_study(..., resume=True) completes it. Errors: ValueError
+    (vcmap.InputError) with the library's message for bad studies ("FILE:LINE: key
+    ..."), an existing output or .partial without force/resume, a locked file or a
+    changed study on resume.
+
+    Returns: the written file loaded with xarray.load_dataset (the file is closed);
+    needs python3-xarray with h5netcdf or netCDF4.
+    """
+    import os
+
+    if progress is True:
+        progress = _TextProgress()
+    elif progress is False:
+        progress = None
+    report = _run_study(study, out, threads=threads, backend=backend, resume=resume, force=force,
+                        progress=progress, deflate=deflate, flush_interval=flush_interval)
+    if report["outcome"] != "completed":  # stopped without a pending exception (not expected)
+        raise KeyboardInterrupt("run_study interrupted; %s kept, resume=True continues it" % report["partial"])
+    return _load_dataset(report["output"] or os.fspath(out))
