@@ -104,10 +104,16 @@ class _TextProgress:
             self._tty = False
         self._interval = interval
         self._last = None
+        self._open = False
+
+    def end_line(self):
+        """Ends a line left open on a terminal (a run stopped by an exception)."""
+        if self._tty and self._open:
+            self._stream.write("\n")
+            self._stream.flush()
+            self._open = False
 
     def __call__(self, p):
-        import sys
-        self._stream = sys.stderr
         total = p["points_total"] or 1
         done_pts = p["points_done"]
         el = p["elapsed"]
@@ -120,6 +126,7 @@ class _TextProgress:
         if self._tty:
             self._stream.write("\r" + line + "\033[K" + ("\n" if p["done"] else ""))
             self._stream.flush()
+            self._open = not p["done"]
         elif p["done"] or self._last is None or el - self._last >= self._interval:
             self._last = el
             self._stream.write(line + "\n")
@@ -178,8 +185,17 @@ def run_study(study, out, threads=None, backend="tbb", resume=False, force=False
         progress = _TextProgress()
     elif progress is False:
         progress = None
-    report = _run_study(study, out, threads=threads, backend=backend, resume=resume, force=force,
-                        progress=progress, deflate=deflate, flush_interval=flush_interval)
+    try:
+        report = _run_study(study, out, threads=threads, backend=backend, resume=resume, force=force,
+                            progress=progress, deflate=deflate, flush_interval=flush_interval)
+    except BaseException as e:
+        if isinstance(progress, _TextProgress):
+            progress.end_line()
+            if isinstance(e, KeyboardInterrupt) and os.path.exists(os.fspath(out) + ".partial"):
+                import sys
+                sys.stderr.write("vcmap: interrupted; partial results kept in %s.partial, "
+                                 "run_study(..., resume=True) continues it\n" % os.fspath(out))
+        raise
     if report["outcome"] != "completed":  # stopped without a pending exception (not expected)
         raise KeyboardInterrupt("run_study interrupted; %s kept, resume=True continues it" % report["partial"])
     return _load_dataset(report["output"] or os.fspath(out))
