@@ -13,6 +13,12 @@
 namespace vcmap::grid {
 namespace {
 
+/// The flag_meanings attribute of `v` ("" if it has none).
+std::string meanings(const Variable& v) {
+  const AttrValue* a = find_attribute(v.extra_attrs, "flag_meanings");
+  return a ? std::get<std::string>(*a) : std::string();
+}
+
 using testing::error_of;
 
 Study load(const std::string& text) { return load_study_yaml(text, "s.yaml"); }
@@ -98,7 +104,7 @@ TEST(OutputCatalogue, SelectionDecidesTheVariables) {
   EXPECT_EQ(L.variables.back().long_name, "bending direction of segment 1 (zipped with bend)");
   const StudySchema M = output_layout(load("axes: [{param: theta1, values: [0]}]\noutputs: {solver: false}\n"));
   EXPECT_EQ(M.index("iterations"), -1);
-  EXPECT_EQ(M.variables.front().flag_meanings, "converged max_iterations diverged invalid_input");
+  EXPECT_EQ(meanings(M.variables.front()), "converged max_iterations diverged invalid_input");
 
   const Study ik = load(kEverythingIk);
   const StudySchema K = output_layout(ik);
@@ -108,7 +114,7 @@ TEST(OutputCatalogue, SelectionDecidesTheVariables) {
   }
   EXPECT_EQ(K.variables[K.index("position_error")].long_name,
             "VC IK: distance of the reached tip from the target (closest pose when unreachable)");
-  EXPECT_EQ(K.variables[K.index("cc_status")].flag_meanings, "converged unreachable max_iterations invalid_input");
+  EXPECT_EQ(meanings(K.variables[K.index("cc_status")]), "converged unreachable max_iterations invalid_input");
   // A fixed feed is no output; position-only targets have no rotation errors.
   const Study fixed = load(R"(
 kind: ik
@@ -140,7 +146,9 @@ TEST(OutputCatalogue, SlotsBindByName) {
       EXPECT_EQ(slots.*e.slot, L.index(e.name));
       // One slot per name (FK and IK entries of one name share it).
       for (const OutputEntry& f : output_catalogue()) {
-        if (f.slot == e.slot) EXPECT_EQ(std::string(f.name), e.name);
+        if (f.slot == e.slot) {
+          EXPECT_EQ(std::string(f.name), e.name);
+        }
       }
     }
   }
