@@ -22,6 +22,7 @@
 
 #include "common.hpp"
 #include "core/cc.hpp"
+#include "core/cc_ik.hpp"
 #include "core/ik.hpp"
 
 namespace vcmap::py_bind {
@@ -108,6 +109,13 @@ std::size_t batch_size(const std::vector<std::pair<const char*, const Column*>>&
 Eigen::Vector3d v3(const Column& c, std::size_t i) {
   const double* d = c.at(i);
   return {d[0], d[1], d[2]};
+}
+
+/// The per-ring loads of point i of a (N, n, 3) / (n, 3) column (nothing when absent).
+void ring_loads(const Column& c, std::size_t i, py::ssize_t n, std::vector<Eigen::Vector3d>* out) {
+  if (!c.present) return;
+  const double* d = c.at(i);
+  for (py::ssize_t s = 0; s < n; ++s) out->emplace_back(d[3 * s], d[3 * s + 1], d[3 * s + 2]);
 }
 
 /// Runs fn(chunk_index) for every chunk in parallel (threads <= 0: all cores) with the
@@ -200,21 +208,25 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
   const FkOptions opt = options_from_args(a);
   if (chunk_size < 1) throw InputError("chunk_size: " + std::to_string(chunk_size) + ": expected >= 1");
   if (samples < 0 || samples == 1) throw InputError("samples: " + std::to_string(samples) + ": expected 0 or >= 2");
-  if (given(a.rods)) throw InputError("fk_batch: rods is not supported; give theta/delta (N, n)");
-  if (given(a.ring_force) || given(a.ring_moment)) {
-    throw InputError("fk_batch: ring_force/ring_moment are not supported; use tip and distributed loads");
+  const py::ssize_t nrods = robot.total_rods();
+  if (given(a.rods) && (given(a.theta) || given(a.delta))) {
+    throw InputError("rods cannot be combined with theta/delta: give one actuation");
   }
   const Column theta = column(a.theta, Dimension::angle, "theta", {n}, "n");
   const Column delta = column(a.delta, Dimension::angle, "delta", {n}, "n");
+  const Column rods = column(a.rods, Dimension::length, "rods", {nrods}, "total rods");
+  const Column rf = column(a.ring_force, Dimension::force, "ring_force", {n, 3}, "segments, 3");
+  const Column rm = column(a.ring_moment, Dimension::moment, "ring_moment", {n, 3}, "segments, 3");
   const Column feed = column(a.feed, Dimension::length, "feed", {}, "");
   const Column phi = column(a.base_rotation, Dimension::angle, "base_rotation", {}, "");
   const Column tf = column(a.tip_force, Dimension::force, "tip_force", {3}, "3");
   const Column tm = column(a.tip_moment, Dimension::moment, "tip_moment", {3}, "3");
   const Column df = column(a.distributed_force, Dimension::force_per_length, "distributed_force", {3}, "3");
   const Column dm = column(a.distributed_moment, Dimension::moment_per_length, "distributed_moment", {3}, "3");
-  const std::size_t N = batch_size({{"theta", &theta}, {"delta", &delta}, {"feed", &feed},
+  const std::size_t N = batch_size({{"theta", &theta}, {"delta", &delta}, {"rods", &rods}, {"feed", &feed},
                                     {"base_rotation", &phi}, {"tip_force", &tf}, {"tip_moment", &tm},
-                                    {"distributed_force", &df}, {"distributed_moment", &dm}});
+                                    {"distributed_force", &df}, {"distributed_moment", &dm},
+                                    {"ring_force", &rf}, {"ring_moment", &rm}});
   for (std::size_t i = 0; feed.present && i < (feed.per_point ? N : 1); ++i) {
     if (*feed.at(i) < 0) {
       throw InputError("feed: point " + std::to_string(i) + ": " + format_exact(*feed.at(i)) +
@@ -261,13 +273,26 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
       std::vector<double> th(static_cast<std::size_t>(n), 0.0), de(static_cast<std::size_t>(n), 0.0);
       if (theta.present) th.assign(theta.at(i), theta.at(i) + n);
       if (delta.present) de.assign(delta.at(i), delta.at(i) + n);
-      c.actuation = Actuation::configuration(th, de);
+      if (rods.present) {
+        std::vector<Eigen::VectorXd> q;
+        const double* d = rods.at(i);
+        for (py::ssize_t g = 0; g < n; ++g) {
+          const int m = robot.segment(static_cast<int>(g)).rods;
+          q.push_back(Eigen::Map<const Eigen::VectorXd>(d, m));
+          d += m;
+        }
+        c.actuation = Actuation::rods(std::move(q));
+      } else {
+        c.actuation = Actuation::configuration(th, de);
+      }
       if (feed.present) c.feed = *feed.at(i);
       if (phi.present) c.base_rotation = *phi.at(i);
       if (tf.present) c.loads.tip_force = v3(tf, i);
       if (tm.present) c.loads.tip_moment = v3(tm, i);
       if (df.present) c.loads.distributed_force = v3(df, i);
       if (dm.present) c.loads.distributed_moment = v3(dm, i);
+      ring_loads(rf, i, n, &c.loads.ring_force);
+      ring_loads(rm, i, n, &c.loads.ring_moment);
       ResolvedConditions rc;
       std::string err;
       if (!resolve_conditions(robot, c, &rc, &err)) {
@@ -360,13 +385,11 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   const py::ssize_t n = robot.num_segments();
   const py::ssize_t nrods = robot.total_rods();
   if (chunk_size < 1) throw InputError("chunk_size: " + std::to_string(chunk_size) + ": expected >= 1");
-  if (given(a.ring_force) || given(a.ring_moment)) {
-    throw InputError("ik_batch: ring_force/ring_moment are not supported; use tip and distributed loads");
-  }
   // Frame, position_only and options as vcmap.ik; fixed feed / base rotation and loads per point.
   SolveArgs none = a;
   none.feed = none.base_rotation = none.tip_force = none.tip_moment = py::none();
   none.distributed_force = none.distributed_moment = py::none();
+  none.ring_force = none.ring_moment = py::none();
   const IkConditions base = ik_conditions_from_args(robot, none, k, /*with_target=*/false);
   const IkOptions o = ik_options_from_args(a, k);
   if (!given(k.target_position)) throw InputError("target_position is required, (N, 3) [m]");
@@ -378,9 +401,12 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   const Column tm = column(a.tip_moment, Dimension::moment, "tip_moment", {3}, "3");
   const Column df = column(a.distributed_force, Dimension::force_per_length, "distributed_force", {3}, "3");
   const Column dm = column(a.distributed_moment, Dimension::moment_per_length, "distributed_moment", {3}, "3");
+  const Column rf = column(a.ring_force, Dimension::force, "ring_force", {n, 3}, "segments, 3");
+  const Column rm = column(a.ring_moment, Dimension::moment, "ring_moment", {n, 3}, "segments, 3");
   const std::size_t N = batch_size({{"target_position", &tp}, {"target_rotation", &tr}, {"feed", &feed},
                                     {"base_rotation", &phi}, {"tip_force", &tf}, {"tip_moment", &tm},
-                                    {"distributed_force", &df}, {"distributed_moment", &dm}});
+                                    {"distributed_force", &df}, {"distributed_moment", &dm},
+                                    {"ring_force", &rf}, {"ring_moment", &rm}});
   for (std::size_t i = 0; feed.present && i < (feed.per_point ? N : 1); ++i) {
     if (*feed.at(i) < 0) {
       throw InputError("feed: point " + std::to_string(i) + ": " + format_exact(*feed.at(i)) +
@@ -395,14 +421,37 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   py::array_t<double> alpha = f64({Np, n, 2}), mu = f64({Np, n, 2}), rods = f64({Np, nrods});
   py::array_t<double> rfeed = f64({Np}), rphi = f64({Np}), reached_p = f64({Np, 3}), reached_R = f64({Np, 3, 3});
   py::array_t<double> perr = f64({Np}), rerr = f64({Np});
+  // The CC model's IK answer and the FK check of the VC answer, as vcmap.ik.
+  py::array_t<std::uint8_t> cc_status = zeros<std::uint8_t>({Np}), chk_status = zeros<std::uint8_t>({Np});
+  py::array_t<double> cc_theta = f64({Np, n}), cc_delta = f64({Np, n}), cc_alpha = f64({Np, n, 2});
+  py::array_t<double> cc_rods = f64({Np, nrods}), cc_feed = f64({Np}), cc_phi = f64({Np});
+  py::array_t<double> cc_p = f64({Np, 3}), cc_R = f64({Np, 3, 3}), cc_perr = f64({Np}), cc_rerr = f64({Np});
+  py::array_t<double> chk_p = f64({Np, 3}), chk_R = f64({Np, 3, 3}), chk_rp = f64({Np, 3});
+  py::array_t<double> chk_rR = f64({Np, 3, 3}), chk_perr = f64({Np}), chk_rerr = f64({Np});
   struct Out {
     std::uint8_t *status, *method; bool* warm; std::int32_t *iterations, *integrations;
     double *residual, *theta, *delta, *alpha, *mu, *rods, *feed, *phi, *reached_p, *reached_R, *perr, *rerr;
+    std::uint8_t *cc_status, *chk_status;
+    double *cc_theta, *cc_delta, *cc_alpha, *cc_rods, *cc_feed, *cc_phi, *cc_p, *cc_R, *cc_perr, *cc_rerr;
+    double *chk_p, *chk_R, *chk_rp, *chk_rR, *chk_perr, *chk_rerr;
   } out{status.mutable_data(), method.mutable_data(), warm.mutable_data(), iterations.mutable_data(),
         integrations.mutable_data(), residual.mutable_data(), theta.mutable_data(), delta.mutable_data(),
         alpha.mutable_data(), mu.mutable_data(), rods.mutable_data(), rfeed.mutable_data(),
         rphi.mutable_data(), reached_p.mutable_data(), reached_R.mutable_data(), perr.mutable_data(),
-        rerr.mutable_data()};
+        rerr.mutable_data(), cc_status.mutable_data(), chk_status.mutable_data(), cc_theta.mutable_data(),
+        cc_delta.mutable_data(), cc_alpha.mutable_data(), cc_rods.mutable_data(), cc_feed.mutable_data(),
+        cc_phi.mutable_data(), cc_p.mutable_data(), cc_R.mutable_data(), cc_perr.mutable_data(),
+        cc_rerr.mutable_data(), chk_p.mutable_data(), chk_R.mutable_data(), chk_rp.mutable_data(),
+        chk_rR.mutable_data(), chk_perr.mutable_data(), chk_rerr.mutable_data()};
+  // Check status codes: the FK SolveStatus codes, kNotRun when there is no VC answer.
+  constexpr std::uint8_t kNotRun = 4;
+  const FkOptions check_options = [&] {
+    FkOptions f;
+    f.integrator = o.integrator;
+    f.steps_per_region = o.steps_per_region;
+    f.tolerance = 1e-12;
+    return f;
+  }();
 
   ErrorSlot errors;
   std::atomic<bool> cancel{false};
@@ -427,6 +476,8 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
       if (tm.present) ic.loads.tip_moment = v3(tm, i);
       if (df.present) ic.loads.distributed_force = v3(df, i);
       if (dm.present) ic.loads.distributed_moment = v3(dm, i);
+      ring_loads(rf, i, n, &ic.loads.ring_force);
+      ring_loads(rm, i, n, &ic.loads.ring_moment);
       IkSolution s;
       int its = 0, ints = 0;
       bool ok = false;
@@ -457,7 +508,45 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
       have = ok;
       if (ok && warm_start) guess = s.as_guess();
       out.residual[i] = s.summary.residual >= 0 ? s.summary.residual : NAN;
+      // The CC IK (independent of the warm start, as in vcmap.ik).
+      const CcIkSolution cc = solve_cc_ik(robot, ic, o);
+      out.cc_status[i] = static_cast<std::uint8_t>(cc.status);
+      if (!cc.alpha.empty()) {
+        out.cc_feed[i] = cc.feed;
+        out.cc_phi[i] = cc.base_rotation;
+        out.cc_perr[i] = cc.position_error;
+        out.cc_rerr[i] = cc.rotation_error;
+        put3(out.cc_p + 3 * i, cc.reached.p);
+        put33(out.cc_R + 9 * i, cc.reached.R);
+        std::size_t q = 0;
+        for (py::ssize_t g = 0; g < n && static_cast<std::size_t>(g) < cc.alpha.size(); ++g) {
+          out.cc_theta[i * n + g] = cc.theta[g];
+          out.cc_delta[i * n + g] = cc.delta[g];
+          out.cc_alpha[2 * (i * n + g)] = cc.alpha[g].x();
+          out.cc_alpha[2 * (i * n + g) + 1] = cc.alpha[g].y();
+          if (static_cast<std::size_t>(g) < cc.rod_displacements.size()) {
+            for (Eigen::Index j = 0; j < cc.rod_displacements[g].size(); ++j) {
+              out.cc_rods[i * nrods + q++] = cc.rod_displacements[g][j];
+            }
+          }
+        }
+      }
+      out.chk_status[i] = kNotRun;
       if (s.alpha.empty()) continue;
+      {
+        // The FK check of vcmap ik: the commanded actuation, feed and base rotation.
+        const FkSolution chk = solve_fk(robot, ws.fk, s.fk_conditions(ic.loads), &s.guess.fk, check_options);
+        out.chk_status[i] = static_cast<std::uint8_t>(chk.summary.status);
+        if (chk.summary.ok()) {
+          const Pose& cf = ic.target.frame == IkFrame::tip ? chk.tip : chk.rings.back();
+          put3(out.chk_p + 3 * i, chk.tip.p);
+          put33(out.chk_R + 9 * i, chk.tip.R);
+          put3(out.chk_rp + 3 * i, chk.rings.back().p);
+          put33(out.chk_rR + 9 * i, chk.rings.back().R);
+          out.chk_perr[i] = (cf.p - ic.target.p).norm();
+          out.chk_rerr[i] = ic.target.orientation ? rotation_angle_between(cf.R, ic.target.R) : 0.0;
+        }
+      }
       out.feed[i] = s.feed;
       out.phi[i] = s.base_rotation;
       out.perr[i] = s.position_error;
@@ -509,6 +598,28 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   r["reached_rotation"] = reached_R;
   r["position_error"] = perr;
   r["rotation_error"] = rerr;
+  std::vector<std::string> check_names;
+  for (int c = 0; c <= 3; ++c) check_names.push_back(to_string(static_cast<SolveStatus>(c)));
+  check_names.push_back("not_run");
+  r["check_status"] = names_of(chk_status, check_names);
+  r["check_tip_position"] = chk_p;
+  r["check_tip_rotation"] = chk_R;
+  r["check_ring_position"] = chk_rp;
+  r["check_ring_rotation"] = chk_rR;
+  r["check_position_error"] = chk_perr;
+  r["check_rotation_error"] = chk_rerr;
+  r["cc_status"] = names_of(cc_status, names);
+  r["cc_converged"] = cc_status.attr("__eq__")(0);
+  r["cc_theta"] = cc_theta;
+  r["cc_delta"] = cc_delta;
+  r["cc_alpha"] = cc_alpha;
+  r["cc_rod_displacements"] = cc_rods;
+  r["cc_feed"] = cc_feed;
+  r["cc_base_rotation"] = cc_phi;
+  r["cc_reached_position"] = cc_p;
+  r["cc_reached_rotation"] = cc_R;
+  r["cc_position_error"] = cc_perr;
+  r["cc_rotation_error"] = cc_rerr;
   r["seconds"] = seconds;
   return r;
 }
@@ -563,7 +674,9 @@ m0 (N, 3) [N m], mu (N, n, 2) [1/m], ring_positions (N, n, 3) [m], feed, base_ro
 (N,) as resolved; cc_tip_position, cc_tip_rotation; discrepancy_position [m],
 discrepancy_angle [rad]; with samples=K >= 2 also shape, cc_shape (N, K, 3) [m] and
 discrepancy_shape (N,) [m]. Solver options (steps, integrator, jacobian, tolerance) as
-vcmap.fk. rods, ring_force and ring_moment are not supported in batches.)doc") + kBatchDoc).c_str());
+vcmap.fk. Instead of theta/delta: rods (N, total rods) or (total rods,) rod
+displacements [m] (segments in order, as IK's rod_displacements). ring_force [N] /
+ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap.fk.)doc") + kBatchDoc).c_str());
 
   m.def(
       "ik_batch",
@@ -595,7 +708,7 @@ vcmap.fk. rods, ring_force and ring_moment are not supported in batches.)doc") +
       py::arg("position_tolerance") = py::none(), py::arg("rotation_tolerance") = py::none(),
       py::arg("max_feed") = py::none(), py::arg("max_iterations") = py::none(), py::arg("refine") = true,
       py::arg("threads") = py::none(), py::arg("warm_start") = true, py::arg("chunk_size") = 32,
-      (std::string(R"doc(Inverse kinematics of N targets (as vcmap.ik, without the CC answer and the FK check).
+      (std::string(R"doc(Inverse kinematics of N targets (as vcmap.ik, with the CC answer and the FK check).
 
   b = vcmap.ik_batch(target_position=path, tip_force=[0, "20g", 0])   # path (N, 3) [m]
 
@@ -606,7 +719,15 @@ options as vcmap.ik. Keys: status (N,) str ("converged", "unreachable", "max_ite
 residual; theta, delta (N, n) [rad], alpha, mu (N, n, 2), rod_displacements (N, total
 rods) [m] (segments in order), feed, base_rotation (N,), reached_position (N, 3),
 reached_rotation (N, 3, 3), position_error [m], rotation_error [rad] (the closest pose for
-unreachable targets).)doc") + kBatchDoc).c_str());
+unreachable targets). The FK check of the VC answer (the commanded actuation, feed and
+base rotation solved by the FK, as vcmap.ik): check_status (N,) str ("not_run" without an
+answer), check_tip_position (N, 3), check_tip_rotation (N, 3, 3), check_ring_position,
+check_ring_rotation, check_position_error [m], check_rotation_error [rad] (against the
+target). The CC model's IK answer (IkResult.cc): cc_status (N,) str, cc_converged, cc_theta,
+cc_delta (N, n) [rad], cc_alpha (N, n, 2), cc_rod_displacements (N, total rods) [m],
+cc_feed, cc_base_rotation (N,), cc_reached_position (N, 3), cc_reached_rotation (N, 3, 3),
+cc_position_error [m], cc_rotation_error [rad]. ring_force / ring_moment: (N, n, 3) or
+(n, 3) as in fk_batch.)doc") + kBatchDoc).c_str());
 }
 
 }  // namespace vcmap::py_bind
