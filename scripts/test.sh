@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite (ctest), then the MPI
-# build's tests (ctest -L mpi in ./build-mpi).
+# Installs what is missing, builds, and runs the whole test suite (ctest: the GoogleTest
+# suites and, label python, the pytest suite of the Python package on /usr/bin/python3),
+# then the MPI build's tests (ctest -L mpi in ./build-mpi).
 # With VCMAP_SANITIZE=1 it also builds the tests with AddressSanitizer + UBSan (Debug)
 # into ./build-asan and runs them there.
 set -euo pipefail
