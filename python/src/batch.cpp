@@ -118,6 +118,50 @@ void ring_loads(const Column& c, std::size_t i, py::ssize_t n, std::vector<Eigen
   for (py::ssize_t s = 0; s < n; ++s) out->emplace_back(d[3 * s], d[3 * s + 1], d[3 * s + 2]);
 }
 
+/// The operating and load columns both batches take: feed, base rotation and the loads.
+struct OperatingColumns {
+  Column feed, phi, tf, tm, df, dm, rf, rm;
+  OperatingColumns(const SolveArgs& a, py::ssize_t n)
+      : feed(column(a.feed, Dimension::length, "feed", {}, "")),
+        phi(column(a.base_rotation, Dimension::angle, "base_rotation", {}, "")),
+        tf(column(a.tip_force, Dimension::force, "tip_force", {3}, "3")),
+        tm(column(a.tip_moment, Dimension::moment, "tip_moment", {3}, "3")),
+        df(column(a.distributed_force, Dimension::force_per_length, "distributed_force", {3}, "3")),
+        dm(column(a.distributed_moment, Dimension::moment_per_length, "distributed_moment", {3}, "3")),
+        rf(column(a.ring_force, Dimension::force, "ring_force", {n, 3}, "segments, 3")),
+        rm(column(a.ring_moment, Dimension::moment, "ring_moment", {n, 3}, "segments, 3")) {}
+
+  /// The batch size of `first` (the actuation or target columns) and these columns;
+  /// checks that every given feed is >= 0.
+  std::size_t size(std::vector<std::pair<const char*, const Column*>> first) const {
+    for (const auto& c : std::initializer_list<std::pair<const char*, const Column*>>{
+             {"feed", &feed}, {"base_rotation", &phi}, {"tip_force", &tf}, {"tip_moment", &tm},
+             {"distributed_force", &df}, {"distributed_moment", &dm}, {"ring_force", &rf}, {"ring_moment", &rm}})
+      first.push_back(c);
+    const std::size_t N = batch_size(first);
+    for (std::size_t i = 0; feed.present && i < (feed.per_point ? N : 1); ++i) {
+      if (*feed.at(i) < 0) {
+        throw InputError("feed: point " + std::to_string(i) + ": " + format_exact(*feed.at(i)) +
+                         ": expected a length >= 0");
+      }
+    }
+    return N;
+  }
+
+  /// Sets the feed, base rotation and loads of point i (Conditions or IkConditions).
+  template <class C>
+  void apply(std::size_t i, py::ssize_t n, C* c) const {
+    if (feed.present) c->feed = *feed.at(i);
+    if (phi.present) c->base_rotation = *phi.at(i);
+    if (tf.present) c->loads.tip_force = v3(tf, i);
+    if (tm.present) c->loads.tip_moment = v3(tm, i);
+    if (df.present) c->loads.distributed_force = v3(df, i);
+    if (dm.present) c->loads.distributed_moment = v3(dm, i);
+    ring_loads(rf, i, n, &c->loads.ring_force);
+    ring_loads(rm, i, n, &c->loads.ring_moment);
+  }
+};
+
 /// Runs fn(chunk_index) for every chunk in parallel (threads <= 0: all cores) with the
 /// GIL released; checks for KeyboardInterrupt while waiting and then sets `cancel`.
 template <class F>
@@ -215,24 +259,8 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
   const Column theta = column(a.theta, Dimension::angle, "theta", {n}, "n");
   const Column delta = column(a.delta, Dimension::angle, "delta", {n}, "n");
   const Column rods = column(a.rods, Dimension::length, "rods", {nrods}, "total rods");
-  const Column rf = column(a.ring_force, Dimension::force, "ring_force", {n, 3}, "segments, 3");
-  const Column rm = column(a.ring_moment, Dimension::moment, "ring_moment", {n, 3}, "segments, 3");
-  const Column feed = column(a.feed, Dimension::length, "feed", {}, "");
-  const Column phi = column(a.base_rotation, Dimension::angle, "base_rotation", {}, "");
-  const Column tf = column(a.tip_force, Dimension::force, "tip_force", {3}, "3");
-  const Column tm = column(a.tip_moment, Dimension::moment, "tip_moment", {3}, "3");
-  const Column df = column(a.distributed_force, Dimension::force_per_length, "distributed_force", {3}, "3");
-  const Column dm = column(a.distributed_moment, Dimension::moment_per_length, "distributed_moment", {3}, "3");
-  const std::size_t N = batch_size({{"theta", &theta}, {"delta", &delta}, {"rods", &rods}, {"feed", &feed},
-                                    {"base_rotation", &phi}, {"tip_force", &tf}, {"tip_moment", &tm},
-                                    {"distributed_force", &df}, {"distributed_moment", &dm},
-                                    {"ring_force", &rf}, {"ring_moment", &rm}});
-  for (std::size_t i = 0; feed.present && i < (feed.per_point ? N : 1); ++i) {
-    if (*feed.at(i) < 0) {
-      throw InputError("feed: point " + std::to_string(i) + ": " + format_exact(*feed.at(i)) +
-                       ": expected a length >= 0");
-    }
-  }
+  const OperatingColumns op(a, n);
+  const std::size_t N = op.size({{"theta", &theta}, {"delta", &delta}, {"rods", &rods}});
   const auto Np = static_cast<py::ssize_t>(N);
   const py::ssize_t K = samples;
 
@@ -285,14 +313,7 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
       } else {
         c.actuation = Actuation::configuration(th, de);
       }
-      if (feed.present) c.feed = *feed.at(i);
-      if (phi.present) c.base_rotation = *phi.at(i);
-      if (tf.present) c.loads.tip_force = v3(tf, i);
-      if (tm.present) c.loads.tip_moment = v3(tm, i);
-      if (df.present) c.loads.distributed_force = v3(df, i);
-      if (dm.present) c.loads.distributed_moment = v3(dm, i);
-      ring_loads(rf, i, n, &c.loads.ring_force);
-      ring_loads(rm, i, n, &c.loads.ring_moment);
+      op.apply(i, n, &c);
       ResolvedConditions rc;
       std::string err;
       if (!resolve_conditions(robot, c, &rc, &err)) {
@@ -395,24 +416,8 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   if (!given(k.target_position)) throw InputError("target_position is required, (N, 3) [m]");
   const Column tp = column(k.target_position, Dimension::length, "target_position", {3}, "3");
   const Column tr = column(k.target_rotation, Dimension::dimensionless, "target_rotation", {3, 3}, "3, 3");
-  const Column feed = column(a.feed, Dimension::length, "feed", {}, "");
-  const Column phi = column(a.base_rotation, Dimension::angle, "base_rotation", {}, "");
-  const Column tf = column(a.tip_force, Dimension::force, "tip_force", {3}, "3");
-  const Column tm = column(a.tip_moment, Dimension::moment, "tip_moment", {3}, "3");
-  const Column df = column(a.distributed_force, Dimension::force_per_length, "distributed_force", {3}, "3");
-  const Column dm = column(a.distributed_moment, Dimension::moment_per_length, "distributed_moment", {3}, "3");
-  const Column rf = column(a.ring_force, Dimension::force, "ring_force", {n, 3}, "segments, 3");
-  const Column rm = column(a.ring_moment, Dimension::moment, "ring_moment", {n, 3}, "segments, 3");
-  const std::size_t N = batch_size({{"target_position", &tp}, {"target_rotation", &tr}, {"feed", &feed},
-                                    {"base_rotation", &phi}, {"tip_force", &tf}, {"tip_moment", &tm},
-                                    {"distributed_force", &df}, {"distributed_moment", &dm},
-                                    {"ring_force", &rf}, {"ring_moment", &rm}});
-  for (std::size_t i = 0; feed.present && i < (feed.per_point ? N : 1); ++i) {
-    if (*feed.at(i) < 0) {
-      throw InputError("feed: point " + std::to_string(i) + ": " + format_exact(*feed.at(i)) +
-                       ": expected a length >= 0");
-    }
-  }
+  const OperatingColumns op(a, n);
+  const std::size_t N = op.size({{"target_position", &tp}, {"target_rotation", &tr}});
   const auto Np = static_cast<py::ssize_t>(N);
   py::array_t<std::uint8_t> status = zeros<std::uint8_t>({Np}), method = zeros<std::uint8_t>({Np});
   py::array_t<bool> warm = zeros<bool>({Np});
@@ -470,14 +475,7 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
         const double* d = tr.at(i);
         ic.target.R << d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7], d[8];
       }
-      if (feed.present) ic.feed = *feed.at(i);
-      if (phi.present) ic.base_rotation = *phi.at(i);
-      if (tf.present) ic.loads.tip_force = v3(tf, i);
-      if (tm.present) ic.loads.tip_moment = v3(tm, i);
-      if (df.present) ic.loads.distributed_force = v3(df, i);
-      if (dm.present) ic.loads.distributed_moment = v3(dm, i);
-      ring_loads(rf, i, n, &ic.loads.ring_force);
-      ring_loads(rm, i, n, &ic.loads.ring_moment);
+      op.apply(i, n, &ic);
       IkSolution s;
       int its = 0, ints = 0;
       bool ok = false;
