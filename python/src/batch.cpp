@@ -201,6 +201,21 @@ void run_chunks(std::size_t chunks, int threads, std::atomic<bool>* cancel, F fn
   if (error) std::rethrow_exception(error);
 }
 
+/// Solves points 0..N-1 in fixed chunks of `chunk_size` consecutive points (so results do
+/// not depend on the thread count), in parallel through run_chunks:
+/// body(begin, end, cancel) solves the points [begin, end) of one chunk, warm-starting
+/// along them, and returns early once `cancel` is set. Returns the wall-clock seconds.
+template <class F>
+double solve_in_chunks(std::size_t N, int chunk_size, int threads, F body) {
+  std::atomic<bool> cancel{false};
+  const std::size_t cs = static_cast<std::size_t>(chunk_size);
+  const std::size_t chunks = (N + cs - 1) / cs;
+  const auto t0 = std::chrono::steady_clock::now();
+  run_chunks(chunks, threads, &cancel,
+             [&](std::size_t chunk) { body(chunk * cs, std::min(N, (chunk + 1) * cs), cancel); });
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 py::array_t<double> f64(std::vector<py::ssize_t> shape) {
   py::array_t<double> a(shape);
   std::fill(a.mutable_data(), a.mutable_data() + a.size(), NAN);
@@ -287,15 +302,12 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
   for (int k = 0; k < samples; ++k) outs.shape_samples.push_back(k / double(samples - 1));
 
   ErrorSlot errors;
-  std::atomic<bool> cancel{false};
-  const std::size_t cs = static_cast<std::size_t>(chunk_size);
-  const std::size_t chunks = (N + cs - 1) / cs;
-  const auto t0 = std::chrono::steady_clock::now();
-  run_chunks(chunks, threads, &cancel, [&](std::size_t chunk) {
+  const double seconds = solve_in_chunks(N, chunk_size, threads, [&](std::size_t begin, std::size_t end,
+                                                                     const std::atomic<bool>& cancel) {
     Workspace ws(robot);
     FkGuess guess;
     bool have = false;
-    for (std::size_t i = chunk * cs; i < std::min(N, (chunk + 1) * cs); ++i) {
+    for (std::size_t i = begin; i < end; ++i) {
       if (cancel.load(std::memory_order_relaxed)) return;
       Conditions c;
       std::vector<double> th(static_cast<std::size_t>(n), 0.0), de(static_cast<std::size_t>(n), 0.0);
@@ -363,7 +375,6 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
       if (K > 0) out.dshape[i] = d.shape;
     }
   });
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   errors.raise();
 
   py::dict r;
@@ -459,15 +470,12 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   }();
 
   ErrorSlot errors;
-  std::atomic<bool> cancel{false};
-  const std::size_t cs = static_cast<std::size_t>(chunk_size);
-  const std::size_t chunks = (N + cs - 1) / cs;
-  const auto t0 = std::chrono::steady_clock::now();
-  run_chunks(chunks, threads, &cancel, [&](std::size_t chunk) {
+  const double seconds = solve_in_chunks(N, chunk_size, threads, [&](std::size_t begin, std::size_t end,
+                                                                     const std::atomic<bool>& cancel) {
     IkWorkspace ws(robot);
     IkGuess guess;
     bool have = false;
-    for (std::size_t i = chunk * cs; i < std::min(N, (chunk + 1) * cs); ++i) {
+    for (std::size_t i = begin; i < end; ++i) {
       if (cancel.load(std::memory_order_relaxed)) return;
       IkConditions ic = base;
       ic.target.p = v3(tp, i);
@@ -567,7 +575,6 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
       }
     }
   });
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   errors.raise();
 
   py::dict r;
