@@ -172,7 +172,7 @@ class CliObserver : public out::RunObserver {
               << "grid: " << study.point_count() << " points = " << study.row_count() << " rows x "
               << study.row_length() << " (" << study.axes.back().name << ", warm-started)";
     if (s.resume) std::cerr << "; resuming: " << s.rows << " rows left";
-    if (s.ranks > 1 || !s.distribution.empty()) {
+    if (!s.distribution.empty()) {  // the MPI strategy
       std::cerr << "\nmpi: " << s.ranks << " rank(s) x " << s.threads << " thread(s) (" << grid::to_string(s.backend)
                 << "), " << s.distribution << " distribution; writing " << s.partial.string()
                 << " (parallel HDF5, collective writes)\n";

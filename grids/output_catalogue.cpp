@@ -189,26 +189,17 @@ OutputContext context(const Study& s) {
   return {s.outputs, s.ik.orientation, feed_free, phi_free};
 }
 
-/// Appends the trailing dimensions of `v` to the layout (first use order); returns the
-/// values per point.
-std::size_t need_trailing(const std::vector<std::string>& names, const Study& s, StudySchema* L) {
-  std::size_t vpp = 1;
+/// Appends the trailing dimensions in `names` that the layout does not have yet (first
+/// use order).
+void need_trailing(const std::vector<std::string>& names, const Study& s, StudySchema* L) {
   for (const std::string& t : names) {
-    const int i = [&] {
-      for (std::size_t k = 0; k < L->trailing.size(); ++k)
-        if (L->trailing[k].name == t) return static_cast<int>(k);
-      return -1;
-    }();
-    if (i >= 0) {
-      vpp *= L->trailing[i].size;
-      continue;
-    }
+    bool have = false;
+    for (const TrailingDim& d : L->trailing) have = have || d.name == t;
+    if (have) continue;
     for (const TrailingEntry& e : kTrailing) {
       if (e.name == t) L->trailing.push_back(trailing_dimension(e, s));
     }
-    vpp *= L->trailing.back().size;
   }
-  return vpp;
 }
 
 }  // namespace
