@@ -6,7 +6,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 
 namespace vcmap::cli {
 

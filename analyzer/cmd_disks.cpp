@@ -16,10 +16,10 @@
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
 #include "outputs/study_runner.hpp"
-#include "core/config.hpp"
-#include "core/disk_model.hpp"
+#include "core/model/config.hpp"
+#include "core/reference/disk_model.hpp"
 #include "core/paper/fig8.hpp"
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 #include "outputs/disk_map.hpp"
 #include "vcmap/version.hpp"
 

@@ -5,8 +5,8 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
-#include "core/cc.hpp"
-#include "core/config.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/model/config.hpp"
 
 namespace vcmap::cli {
 

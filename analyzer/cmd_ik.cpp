@@ -9,10 +9,10 @@
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
 #include "analyzer/ik_flags.hpp"
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
-#include "core/config.hpp"
-#include "core/ik.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
+#include "core/model/config.hpp"
+#include "core/solvers/ik.hpp"
 
 namespace vcmap::cli {
 

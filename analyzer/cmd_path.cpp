@@ -15,9 +15,9 @@
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
 #include "analyzer/ik_flags.hpp"
-#include "core/cc.hpp"
-#include "core/config.hpp"
-#include "core/ik.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/model/config.hpp"
+#include "core/solvers/ik.hpp"
 #include "core/paper/paper_path.hpp"
 
 namespace vcmap::cli {

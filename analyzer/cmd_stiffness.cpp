@@ -12,10 +12,10 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
-#include "core/config.hpp"
-#include "core/lumped_rod.hpp"
+#include "core/model/config.hpp"
+#include "core/reference/lumped_rod.hpp"
 #include "core/paper/fig7.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap::cli {
 namespace {

@@ -3,7 +3,7 @@
 #include <ctime>
 #include <sstream>
 
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 
 namespace vcmap::cli {
 

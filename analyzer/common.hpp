@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/units.hpp"
-#include "core/robot.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/units.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap::cli {
 

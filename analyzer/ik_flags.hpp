@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "analyzer/common.hpp"
-#include "core/ik.hpp"
-#include "core/units.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/model/units.hpp"
 
 namespace vcmap::cli {
 

@@ -5,7 +5,7 @@
 #include "vcmap/version.hpp"
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 int main(int argc, char** argv) {
   using namespace vcmap::cli;

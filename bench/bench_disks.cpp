@@ -1,4 +1,4 @@
-// Disk model (core/disk_model.hpp) vs the VCM: time per solve for the same configuration,
+// Disk model (core/reference/disk_model.hpp) vs the VCM: time per solve for the same configuration,
 // and growth with the number of disks. Fig. 8 segment (38 mm, 4 rods), 30 deg bend and a
 // 20 mN out-of-plane tip force, so that torsion and every constraint force are active.
 //
@@ -7,8 +7,8 @@
 
 #include <numbers>
 
-#include "core/disk_model.hpp"
-#include "core/fk.hpp"
+#include "core/reference/disk_model.hpp"
+#include "core/solvers/fk.hpp"
 #include "core/paper/fig8.hpp"
 
 namespace {

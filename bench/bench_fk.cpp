@@ -4,8 +4,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "core/fk.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 namespace {

@@ -1,7 +1,7 @@
 // IK path-following benchmarks (issue 3): vcmap-bench --benchmark_filter=BM_ik
 //
 // The paper's test (section III.D): 900 targets at 0.2 mm on the 60 x 30 mm rectangle at
-// z = 90 mm, identity orientation (paper_path_targets(), core/ik.hpp), solved in order,
+// z = 90 mm, identity orientation (paper_path_targets(), core/solvers/ik.hpp), solved in order,
 // each warm-started from the previous solution, unloaded and with a 20 g tip weight
 // (+y_w). Per-target solve times (wall clock, and thread CPU time, which a loaded
 // machine disturbs less) give mean, p99 and max; the first target is a cold start and
@@ -26,10 +26,10 @@
 #include <ctime>
 #include <vector>
 
-#include "core/fk.hpp"
-#include "core/ik.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
 #include "core/paper/paper_path.hpp"
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 namespace {

@@ -8,11 +8,11 @@
 
 #include <numbers>
 
-#include "core/fk.hpp"
-#include "core/lumped_rod.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/reference/lumped_rod.hpp"
 #include "core/paper/fig7.hpp"
-#include "core/robot.hpp"
-#include "core/stiffness.hpp"
+#include "core/model/robot.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap {
 namespace {

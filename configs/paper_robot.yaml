@@ -4,7 +4,7 @@
 #
 # Units: a plain number is SI (m, rad, Pa, N*m^2); a unit suffix converts, e.g.
 # 43mm, 0.85 mm, 50GPa, 90deg. Suffixes: length m cm mm um; angle rad mrad deg;
-# pressure Pa kPa MPa GPa; bending stiffness N*m^2 N*mm^2 (see core/units.hpp).
+# pressure Pa kPa MPa GPa; bending stiffness N*m^2 N*mm^2 (see core/model/units.hpp).
 #
 # Schema (keys are case-sensitive; unknown keys are errors):
 #   name                  free text, recorded in outputs

@@ -1,5 +1,8 @@
 # The model and solvers. Never prints, never exits.
-file(GLOB VCMAP_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# Layered folders (README, Layout): numerics <- model <- solvers <- reference; one library.
+file(GLOB VCMAP_CORE_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/model/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp)
 # The paper robot is embedded so that every command has a default.
 set(VCMAP_EMBED_DIR ${CMAKE_BINARY_DIR}/generated)
 file(READ ${CMAKE_SOURCE_DIR}/configs/paper_robot.yaml VCMAP_PAPER_ROBOT_YAML)

@@ -16,12 +16,12 @@
 #include <mutex>
 #include <thread>
 
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
-#include "core/conditions.hpp"
-#include "core/ik.hpp"
-#include "core/lumped_rod.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/reference/lumped_rod.hpp"
+#include "core/solvers/stiffness.hpp"
 #include "grids/output_catalogue.hpp"
 #include "grids/row_queue.hpp"
 

@@ -31,9 +31,9 @@
 #include <string_view>
 #include <vector>
 
-#include "core/fk.hpp"
-#include "core/ik.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/model/robot.hpp"
 #include "grids/output_catalogue.hpp"
 #include "grids/schema.hpp"
 #include "grids/study.hpp"

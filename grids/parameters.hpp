@@ -28,9 +28,9 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/robot.hpp"
-#include "core/units.hpp"
+#include "core/model/conditions.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/units.hpp"
 
 namespace vcmap::grid {
 

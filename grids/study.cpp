@@ -10,7 +10,7 @@
 #include <set>
 #include <sstream>
 
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 #include "grids/reserved_names.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"

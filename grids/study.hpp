@@ -9,7 +9,7 @@
 // order, each warm-started from the previous one, and runs rows in parallel.
 //
 // Every error is an InputError "FILE:LINE: key PATH: ..." naming the offending value and
-// what was expected (the located YAML reader of core/config.hpp).
+// what was expected (the located YAML reader of core/model/config.hpp).
 #pragma once
 
 #include <Eigen/Core>
@@ -19,11 +19,11 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/ik.hpp"
-#include "core/robot.hpp"
-#include "core/units.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/units.hpp"
 #include "grids/parameters.hpp"
 
 namespace vcmap::grid {
@@ -70,11 +70,11 @@ struct OutputSelection {
   int discrepancy_samples = 21;   ///< samples of the shape distance when shape_samples = 0
   bool assumption3 = false;       ///< assumption3_error
   /// compliance [twist, wrench], directional_stiffness [xyz], stable, min_stiffness_eigenvalue
-  /// (core/stiffness.hpp: implicit function theorem on the exact shooting Jacobian);
+  /// (core/solvers/stiffness.hpp: implicit function theorem on the exact shooting Jacobian);
   /// in IK studies at the FK solution of the IK actuation of each reachable target
   bool stiffness = false;
   /// lumped_directional_stiffness [xyz], lumped_couple_error: the lumped Cosserat rod bent
-  /// to the same tip orientation (core/lumped_rod.hpp; one-segment robots at feed 0)
+  /// to the same tip orientation (core/reference/lumped_rod.hpp; one-segment robots at feed 0)
   bool lumped = false;
   // IK studies only.
   bool actuation = true;    ///< theta, delta [segment] and (when free) feed, base_rotation

@@ -16,9 +16,9 @@
 #include <numbers>
 #include <thread>
 
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 #include "core/paper/fig8.hpp"
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 #include "outputs/study_writer.hpp"
 
 namespace vcmap::out {

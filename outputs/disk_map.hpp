@@ -3,7 +3,7 @@
 // and written as a CF/netCDF-4-compatible HDF5 file (docs/hdf5-layout.md §10).
 //
 // The map config (YAML) is documented in configs/disks/assumption_map.yaml; errors name
-// FILE:LINE, the key, the value and what was expected (core/config.hpp reader).
+// FILE:LINE, the key, the value and what was expected (core/model/config.hpp reader).
 //
 // Grid: dimensions (tip_load, disks, theta), theta fastest. A row is one (load, disks)
 // combination; rows run in parallel (oneTBB), the points of a row in theta order, each
@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "core/disk_model.hpp"
-#include "core/fk.hpp"
-#include "core/robot.hpp"
+#include "core/reference/disk_model.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
 #include "outputs/h5.hpp"
 
 namespace vcmap::out {

@@ -14,8 +14,8 @@
 #include <thread>
 
 #include "vcmap/version.hpp"
-#include "core/config.hpp"
-#include "core/units.hpp"
+#include "core/model/config.hpp"
+#include "core/model/units.hpp"
 #include "outputs/xdmf.hpp"
 
 namespace vcmap::out {

@@ -5,7 +5,7 @@ Parses the `#include "..."` lines of every .hpp/.cpp under core/ grids/ outputs/
 analyzer/ (or the folders given as arguments) and checks two graphs:
 
 * files: a.hpp -> b.hpp when a.hpp includes b.hpp;
-* modules: a header and its source are one module (core/ik.hpp + core/ik.cpp = core/ik),
+* modules: a header and its source are one module (core/solvers/ik.hpp + core/solvers/ik.cpp = core/ik),
   with an edge when any file of one includes a file of the other. A cycle here means two
   components need each other (e.g. ik.cpp includes cc_ik.hpp, which includes ik.hpp),
   even when no header includes itself.

@@ -1,4 +1,4 @@
-// Checks of the discrete-disk multi-rod Cosserat model (core/disk_model.hpp, issue 8).
+// Checks of the discrete-disk multi-rod Cosserat model (core/reference/disk_model.hpp, issue 8).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <numbers>
 
-#include "core/cc.hpp"
-#include "core/disk_model.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/reference/disk_model.hpp"
 #include "core/paper/fig8.hpp"
 
 namespace vcmap {

@@ -1,5 +1,5 @@
 // The VCM assumption map (outputs/disk_map.hpp, issue 8) and the disk model's warm start
-// (core/disk_model.hpp): physics trends, determinism across thread counts, agreement with
+// (core/reference/disk_model.hpp): physics trends, determinism across thread counts, agreement with
 // independent single solves, located config errors, and the HDF5 layout.
 #include <gtest/gtest.h>
 #include <hdf5.h>
@@ -12,8 +12,8 @@
 #include <tuple>
 #include <vector>
 
-#include "core/config.hpp"
-#include "core/disk_model.hpp"
+#include "core/model/config.hpp"
+#include "core/reference/disk_model.hpp"
 #include "core/paper/fig8.hpp"
 #include "outputs/disk_map.hpp"
 #include "tests/h5_test_support.hpp"

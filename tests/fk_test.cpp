@@ -7,9 +7,9 @@
 #include <numbers>
 #include <random>
 
-#include "core/cc.hpp"
-#include "core/fk.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 namespace {

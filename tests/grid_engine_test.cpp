@@ -12,10 +12,10 @@
 #include <stdexcept>
 #include <thread>
 
-#include "core/cc.hpp"
-#include "core/fk.hpp"
-#include "core/lumped_rod.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/reference/lumped_rod.hpp"
+#include "core/solvers/stiffness.hpp"
 #include "grids/engine.hpp"
 #include "grids/row_queue.hpp"
 #include "grids/study.hpp"

@@ -12,10 +12,10 @@
 #include <numbers>
 #include <string>
 
-#include "core/cc.hpp"
-#include "core/fk.hpp"
-#include "core/ik.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/solvers/stiffness.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "grid_test_support.hpp"
@@ -201,7 +201,7 @@ TEST(IkStudy, StoredActuationReachesEveryTargetInBothModels) {
 
 TEST(IkStudy, StiffnessAtTheIkSolutionEqualsDirectEvaluation) {
   // The compliance stored at each target is that of the FK solution at the stored
-  // actuation (core/stiffness.hpp), evaluated independently here.
+  // actuation (core/solvers/stiffness.hpp), evaluated independently here.
   const Engine e(load(kFullPose));
   const auto rows = run_rows(e, Backend::tbb, 2);
   const std::size_t L = e.study().row_length();

@@ -7,10 +7,10 @@
 #include <numbers>
 #include <random>
 
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
-#include "core/fk.hpp"
-#include "core/ik.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
 #include "core/paper/paper_path.hpp"
 
 namespace vcmap {

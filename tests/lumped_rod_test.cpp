@@ -7,10 +7,10 @@
 #include <limits>
 #include <numbers>
 
-#include "core/cc.hpp"
-#include "core/lumped_rod.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/reference/lumped_rod.hpp"
 #include "core/paper/fig7.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap {
 namespace {

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 #include "grids/engine.hpp"
 #include "grids/parameters.hpp"
 #include "grids/study.hpp"

@@ -1,7 +1,7 @@
-// Tests of the YAML reader layer and the robot config loader (core/config.hpp): the
+// Tests of the YAML reader layer and the robot config loader (core/model/config.hpp): the
 // paper robot file equals paper_robot_spec() exactly, emit/parse round trips are exact,
 // the examples load, and every error names file, line, key, value and what was expected.
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 
 #include <gtest/gtest.h>
 

@@ -7,9 +7,9 @@
 #include <limits>
 #include <numbers>
 
-#include "core/fk.hpp"
-#include "core/robot.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap {
 namespace {

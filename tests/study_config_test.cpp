@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "grid_test_support.hpp"

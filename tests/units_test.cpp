@@ -1,7 +1,7 @@
-// Tests of the unit parser (core/units.hpp): every suffix, exactness of decimal
+// Tests of the unit parser (core/model/units.hpp): every suffix, exactness of decimal
 // prefixes, and every error path (the message must name where, the value and what was
 // expected).
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <random>
 #include <string>
 
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 namespace {

@@ -3,11 +3,11 @@
 #   vcmap disks --map configs/disks/assumption_map.yaml -o assumption_map.h5 [--threads N] [--force]
 #
 # For every grid point (load, disks, theta) the VCM and the discrete-disk multi-rod
-# Cosserat model (core/disk_model.hpp) are solved for the same robot, actuation and loads,
+# Cosserat model (core/reference/disk_model.hpp) are solved for the same robot, actuation and loads,
 # and their discrepancy is stored (HDF5, CF/netCDF-4 compatible: xarray.open_dataset).
 #
 # Schema (every key but `axes.theta` is optional; quantities take unit suffixes, see
-# core/units.hpp: 30deg, 0.5mm, 20mN, 2g; plain numbers are SI):
+# core/model/units.hpp: 30deg, 0.5mm, 20mN, 2g; plain numbers are SI):
 #   title:      text for the file's `title` attribute
 #   robot:      fig8 (default: the 38 mm, 4-rod Fig. 8 segment), a robot YAML file
 #               (relative to this file, schema configs/paper_robot.yaml), or an inline map

@@ -1,6 +1,6 @@
 # The four scenarios of the VCM paper's Fig. 8 for `vcmap disks --scenarios` (the same
 # as `vcmap disks --fig8`). Each compares the VCM with the discrete-disk multi-rod
-# Cosserat model (core/disk_model.hpp). Keys per scenario: name, description, paper
+# Cosserat model (core/reference/disk_model.hpp). Keys per scenario: name, description, paper
 # (the paper's tip discrepancy, for the report only), disks (per segment, including the
 # end disk), theta, delta (per segment), tip_force, tip_moment (world x,y,z).
 # The paper does not give its bend angle, loads or disk counts: these are our choices.

@@ -7,7 +7,7 @@
 # the paper robot (L_all,1 = 543 mm for L_1 = 43 mm), so L_all = L + 500 mm: the two are
 # zipped. Per point: the tip compliance C (6x6, world, SI) by the implicit function
 # theorem on the exact shooting Jacobian, k_x, k_y, k_z = 1 / C_aa (inf for the straight
-# segment's inextensible axis) and the stability verdict (core/stiffness.hpp).
+# segment's inextensible axis) and the stability verdict (core/solvers/stiffness.hpp).
 #
 #   vcmap run configs/studies/fig7_stiffness.yaml
 #

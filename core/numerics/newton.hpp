@@ -12,11 +12,11 @@
 //    Used by the lumped rod.
 //
 // Not (yet) ported, because their arithmetic or control flow differs from these drivers
-// and outputs must stay bit-identical: the FK's own Levenberg-Marquardt (core/fk.cpp:
+// and outputs must stay bit-identical: the FK's own Levenberg-Marquardt (core/solvers/fk.cpp:
 // absolute initial damping 1e-9, floor 1e-12 on diag(J^T J), acceptance at rho > 0, a
 // fresh Jacobian or a Broyden update after each accepted step), the disk model's
-// Deuflhard-damped Newton (core/disk_model.cpp) and the CC two-arc Newton
-// (core/cc_ik.cpp: central-difference Jacobian, step cap, start abandonment).
+// Deuflhard-damped Newton (core/reference/disk_model.cpp) and the CC two-arc Newton
+// (core/solvers/cc_ik.cpp: central-difference Jacobian, step cap, start abandonment).
 #pragma once
 
 #include <Eigen/Dense>

@@ -1,4 +1,4 @@
-// The fixed-step integrators of every ODE in core (the VCM kernel of core/vcm.hpp, the
+// The fixed-step integrators of every ODE in core (the VCM kernel of core/model/vcm.hpp, the
 // lumped rod, the disk model's rods): one classical RK4 step and one explicit Euler step,
 // generic over the state type S, the step-length type H (double, or a dual number when
 // the step length is itself an unknown, as the IK's stem) and the right-hand side.

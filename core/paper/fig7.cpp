@@ -3,7 +3,7 @@
 #include <optional>
 #include <string>
 
-#include "core/cc.hpp"
+#include "core/solvers/cc.hpp"
 
 namespace vcmap {
 

@@ -6,10 +6,10 @@
 #include <numbers>
 #include <vector>
 
-#include "core/fk.hpp"
-#include "core/lumped_rod.hpp"
-#include "core/robot.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/reference/lumped_rod.hpp"
+#include "core/model/robot.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap {
 

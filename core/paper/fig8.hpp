@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/robot.hpp"
+#include "core/model/conditions.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "core/fk.hpp"
-#include "core/ik.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 

@@ -21,9 +21,9 @@
 #include <thread>
 
 #include "common.hpp"
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
-#include "core/ik.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
+#include "core/solvers/ik.hpp"
 
 namespace vcmap::py_bind {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 
 namespace vcmap::py_bind {
 

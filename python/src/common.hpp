@@ -1,5 +1,5 @@
 // Shared helpers of the Python bindings: the Robot handle, Python-to-SI conversion of
-// keyword arguments (floats in SI or strings with the unit suffixes of core/units.hpp,
+// keyword arguments (floats in SI or strings with the unit suffixes of core/model/units.hpp,
 // parsed by the same parser as the CLI and the configs), solver options and numpy output.
 #pragma once
 
@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/ik.hpp"
-#include "core/robot.hpp"
-#include "core/units.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/units.hpp"
 
 namespace vcmap::py_bind {
 

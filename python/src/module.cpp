@@ -2,7 +2,7 @@
 // re-exports it). InputError (bad configs and inputs) becomes vcmap.InputError, a
 // subclass of ValueError carrying the C++ message unchanged.
 #include "common.hpp"
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 #include "vcmap/version.hpp"
 
 namespace py = pybind11;

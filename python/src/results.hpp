@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "common.hpp"
-#include "core/cc.hpp"
-#include "core/fk.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/fk.hpp"
 
 namespace vcmap::py_bind {
 

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "common.hpp"
-#include "core/config.hpp"
-#include "core/disk_model.hpp"
+#include "core/model/config.hpp"
+#include "core/reference/disk_model.hpp"
 #include "core/paper/fig8.hpp"
 
 namespace vcmap::py_bind {

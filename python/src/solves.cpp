@@ -5,12 +5,12 @@
 #include <cmath>
 
 #include "common.hpp"
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
-#include "core/disk_model.hpp"
-#include "core/ik.hpp"
-#include "core/lumped_rod.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
+#include "core/reference/disk_model.hpp"
+#include "core/solvers/ik.hpp"
+#include "core/reference/lumped_rod.hpp"
+#include "core/solvers/stiffness.hpp"
 #include "results.hpp"
 
 namespace vcmap::py_bind {

@@ -9,8 +9,8 @@
 #include <system_error>
 
 #include "common.hpp"
-#include "core/fk.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "outputs/study_runner.hpp"

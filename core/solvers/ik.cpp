@@ -1,4 +1,4 @@
-#include "core/ik.hpp"
+#include "core/solvers/ik.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
@@ -10,10 +10,10 @@
 #include <numbers>
 #include <optional>
 
-#include "core/cc.hpp"
-#include "core/cc_ik.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
 #include "core/numerics/newton.hpp"
-#include "core/so3.hpp"
+#include "core/numerics/so3.hpp"
 
 namespace vcmap {
 
@@ -110,7 +110,7 @@ struct FwdScratch {
   StepScratch<T> sc;
 };
 
-/// detail::shoot() (core/shooting.hpp) with feed and phi of scalar type T. The stem is
+/// detail::shoot() (core/solvers/shooting.hpp) with feed and phi of scalar type T. The stem is
 /// always integrated (with zero-length steps when l = 0, which leave the state as is).
 template <class T>
 bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,

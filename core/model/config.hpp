@@ -22,7 +22,7 @@
 //     if (bad) root.at("axes").fail("expected at most 3 axes, got 4");
 //
 // Quantities accept YAML numbers (SI) or strings with unit suffixes ("43mm", "60 deg");
-// see core/units.hpp for the suffixes. Keys are case-sensitive.
+// see core/model/units.hpp for the suffixes. Keys are case-sensitive.
 //
 // Robot loader
 // ------------
@@ -42,8 +42,8 @@
 #include <string_view>
 #include <vector>
 
-#include "core/robot.hpp"
-#include "core/units.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/units.hpp"
 
 namespace vcmap {
 

@@ -1,4 +1,4 @@
-#include "core/lumped_rod.hpp"
+#include "core/reference/lumped_rod.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
@@ -8,13 +8,13 @@
 #include <numbers>
 #include <optional>
 
-#include "core/cc.hpp"
-#include "core/conditions.hpp"
-#include "core/dual.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/model/conditions.hpp"
+#include "core/numerics/dual.hpp"
 #include "core/numerics/newton.hpp"
 #include "core/numerics/rk4.hpp"
-#include "core/so3.hpp"
-#include "core/vcm.hpp"
+#include "core/numerics/so3.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap {
 

@@ -1,5 +1,5 @@
 // The interface types of the inverse kinematics (target, conditions, method, status,
-// options), shared by the VC IK (core/ik.hpp) and the CC IK (core/cc_ik.hpp).
+// options), shared by the VC IK (core/solvers/ik.hpp) and the CC IK (core/solvers/cc_ik.hpp).
 #pragma once
 
 #include <Eigen/Core>
@@ -8,9 +8,9 @@
 #include <optional>
 #include <string>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/vcm.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap {
 

@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "core/cc.hpp"
-#include "core/ik_types.hpp"
-#include "core/pose.hpp"
-#include "core/robot.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/solvers/ik_types.hpp"
+#include "core/model/pose.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 
@@ -68,7 +68,7 @@ struct TwoArcSolution {
   double base_rotation = 0;  ///< [rad]
   int iterations = 0;
 };
-/// Newton on the chord equations (core/cc_ik.hpp) from a few deterministic starts (and
+/// Newton on the chord equations (core/solvers/cc_ik.hpp) from a few deterministic starts (and
 /// from `start` first, if given); the least-bent solution wins, among those with a
 /// non-negative feed unless `any_feed` (an initial guess whose feed is then clamped: a
 /// loaded pose may lie below the unloaded arcs' reach on the natural branch).

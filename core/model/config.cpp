@@ -1,4 +1,4 @@
-#include "core/config.hpp"
+#include "core/model/config.hpp"
 
 #include <algorithm>
 #include <cctype>

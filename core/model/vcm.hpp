@@ -6,11 +6,11 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/dual.hpp"
+#include "core/model/conditions.hpp"
+#include "core/numerics/dual.hpp"
 #include "core/numerics/rk4.hpp"
-#include "core/robot.hpp"
-#include "core/so3.hpp"
+#include "core/model/robot.hpp"
+#include "core/numerics/so3.hpp"
 
 namespace vcmap {
 
@@ -81,7 +81,7 @@ inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
 
 /// One fixed step of length h (negative h integrates towards the base) by the shared
 /// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler). h is a double, or
-/// a dual number when the step length is an unknown (the IK's stem, core/ik.cpp).
+/// a dual number when the step length is an unknown (the IK's stem, core/solvers/ik.cpp).
 template <class T, class H>
 inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
                  State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {

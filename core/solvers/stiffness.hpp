@@ -45,10 +45,10 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/robot.hpp"
-#include "core/so3.hpp"  // rotation_log
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
+#include "core/numerics/so3.hpp"  // rotation_log
 
 namespace vcmap {
 

@@ -1,5 +1,5 @@
 // Discrete-disk multi-rod Cosserat model: see disk_model.hpp for the model and formulation.
-#include "core/disk_model.hpp"
+#include "core/reference/disk_model.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -9,10 +9,10 @@
 #include <numbers>
 #include <sstream>
 
-#include "core/cc.hpp"
-#include "core/dual.hpp"
+#include "core/solvers/cc.hpp"
+#include "core/numerics/dual.hpp"
 #include "core/numerics/rk4.hpp"
-#include "core/so3.hpp"
+#include "core/numerics/so3.hpp"
 
 namespace vcmap {
 namespace {

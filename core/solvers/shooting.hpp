@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "core/pose.hpp"
-#include "core/so3.hpp"
-#include "core/vcm.hpp"
+#include "core/model/pose.hpp"
+#include "core/numerics/so3.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap::detail {
 

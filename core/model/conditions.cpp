@@ -1,4 +1,4 @@
-#include "core/conditions.hpp"
+#include "core/model/conditions.hpp"
 
 #include <Eigen/Dense>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "core/stiffness.hpp"
+#include "core/solvers/stiffness.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
@@ -9,9 +9,9 @@
 #include <type_traits>
 #include <variant>
 
-#include "core/dual.hpp"
-#include "core/shooting.hpp"
-#include "core/so3.hpp"
+#include "core/numerics/dual.hpp"
+#include "core/solvers/shooting.hpp"
+#include "core/numerics/so3.hpp"
 
 namespace vcmap {
 

@@ -1,10 +1,10 @@
-#include "core/cc.hpp"
+#include "core/solvers/cc.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
-#include "core/so3.hpp"
+#include "core/numerics/so3.hpp"
 
 namespace vcmap {
 

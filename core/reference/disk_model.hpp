@@ -44,7 +44,7 @@
 // rod end the clamp (6); per disk its force and moment balance (6); per link its length
 // (1). Between disks each rod is integrated with RK4 on a fixed grid.
 //
-// Solver. The Jacobian is exact: the rod columns by forward-mode AD (core/dual.hpp)
+// Solver. The Jacobian is exact: the rod columns by forward-mode AD (core/numerics/dual.hpp)
 // through the same RK4 traces (one integration of a rod gives 8 columns), the disk and
 // link columns, which need no integration, by central differences of the assembly. The
 // problem is stiff (axial rod stiffness EA/L is about 1e5 times the bending stiffness
@@ -66,9 +66,9 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/fk.hpp"
-#include "core/robot.hpp"
+#include "core/model/conditions.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 

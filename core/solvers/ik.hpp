@@ -50,12 +50,12 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/dual.hpp"
-#include "core/fk.hpp"
-#include "core/ik_types.hpp"
-#include "core/robot.hpp"
-#include "core/vcm.hpp"
+#include "core/model/conditions.hpp"
+#include "core/numerics/dual.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/solvers/ik_types.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap {
 

@@ -1,4 +1,4 @@
-#include "core/units.hpp"
+#include "core/model/units.hpp"
 
 #include <array>
 #include <cctype>
@@ -8,7 +8,7 @@
 #include <optional>
 #include <system_error>
 
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 namespace {

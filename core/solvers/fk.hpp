@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "core/conditions.hpp"
-#include "core/pose.hpp"
-#include "core/robot.hpp"
-#include "core/vcm.hpp"
+#include "core/model/conditions.hpp"
+#include "core/model/pose.hpp"
+#include "core/model/robot.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap {
 

@@ -1,4 +1,4 @@
-#include "core/ik_types.hpp"
+#include "core/solvers/ik_types.hpp"
 
 #include <cmath>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "core/cc_ik.hpp"
+#include "core/solvers/cc_ik.hpp"
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
@@ -7,10 +7,10 @@
 #include <cstdio>
 #include <numbers>
 
-#include "core/dual.hpp"
+#include "core/numerics/dual.hpp"
 #include "core/numerics/newton.hpp"
-#include "core/so3.hpp"
-#include "core/vcm.hpp"
+#include "core/numerics/so3.hpp"
+#include "core/model/vcm.hpp"
 
 namespace vcmap {
 namespace detail {

@@ -1,4 +1,4 @@
-#include "core/fk.hpp"
+#include "core/solvers/fk.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -8,7 +8,7 @@
 #include <limits>
 
 #include "core/numerics/newton.hpp"
-#include "core/shooting.hpp"
+#include "core/solvers/shooting.hpp"
 
 namespace vcmap {
 

@@ -1,5 +1,5 @@
 // Every SO(3) helper of the solvers, in one place. Templated on the scalar where the
-// forward-mode AD of core/dual.hpp needs it (Vec3<Dual<N>> etc.).
+// forward-mode AD of core/numerics/dual.hpp needs it (Vec3<Dual<N>> etc.).
 //
 // Two rotations about z and two rotation logs exist on purpose: they are arithmetically
 // different (other formulas, so other rounding), and each caller keeps the one it has

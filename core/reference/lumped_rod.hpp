@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "core/fk.hpp"
-#include "core/robot.hpp"
-#include "core/stiffness.hpp"
+#include "core/solvers/fk.hpp"
+#include "core/model/robot.hpp"
+#include "core/solvers/stiffness.hpp"
 
 namespace vcmap {
 

@@ -1,4 +1,4 @@
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 #include <Eigen/LU>
 #include <cmath>

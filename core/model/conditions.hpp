@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "core/robot.hpp"
+#include "core/model/robot.hpp"
 
 namespace vcmap {
 
