@@ -19,10 +19,11 @@ Runner register_convergence(CLI::App& app) {
       "relative to a fine RK4 reference (same flags as fk)");
   add_solve_flags(sub, flags.get());
   sub->add_option("--max-euler-steps", *max_euler, "Largest Euler step count tried")
-      ->check(CLI::Range(100, 10000000));
+      ->check(integer_in(100, limits::kMaxStepsPerRegion));
   return [sub, flags, max_euler]() -> int {
     if (!sub->parsed()) return -1;
     const Robot robot = load_robot(flags->robot);
+    print_robot_warnings(robot);
     const Conditions c = conditions_from_flags(robot, *flags);
     Workspace ws(robot);
     FkOptions ref_opt;

@@ -26,6 +26,10 @@
 namespace vcmap::cli {
 namespace {
 
+/// Smallest --max-step: 1 um keeps a rod of the paper robot's length under ~10^5 RK4
+/// steps per span (memory and time stay sane); README "Accepted ranges of numbers".
+constexpr double kMinDiskStep = 1e-6;
+
 struct DisksFlags {
   SolveFlags solve;
   std::string disks = "10";    // disks per segment
@@ -61,8 +65,7 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
   out::DiskMapConfig cfg = out::load_disk_map(f.map);
   if (f.disk_tolerance > 0) cfg.disk_options.tolerance = f.disk_tolerance;
   if (!f.max_step.empty()) {
-    cfg.disk_options.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
-    if (!(cfg.disk_options.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+    cfg.disk_options.max_step = quantity_in(f.max_step, Dimension::length, "--max-step", kMinDiskStep, 1.0);
   }
   if (!f.quiet)
     std::cerr << "map " << f.map << ": " << cfg.load.size() << " load x " << cfg.disks.size()
@@ -104,10 +107,10 @@ std::vector<int> parse_disks(const std::string& text, int n) {
     try {
       std::size_t pos = 0;
       const int k = std::stoi(item, &pos);
-      if (pos != item.size() || k < 1) throw std::invalid_argument(item);
+      if (pos != item.size() || k < 1 || k > 1000) throw std::invalid_argument(item);
       v.push_back(k);
     } catch (const std::exception&) {
-      throw InputError("--disks: \"" + item + "\" is not a positive integer");
+      throw InputError("--disks: \"" + item + "\" is invalid: expected an integer from 1 to 1000");
     }
   }
   if (v.size() == 1 && n > 1) v.assign(n, v[0]);
@@ -190,7 +193,7 @@ Runner register_disks(CLI::App& app) {
   sub->add_option("--disks", flags->disks,
                   "Disks per segment incl. its end disk, evenly spaced, comma separated (default 10)");
   sub->add_option("--samples", flags->samples, "Shape samples along the arc length (default 41)")
-      ->check(CLI::Range(2, 100000));
+      ->check(integer_in(2, 100000));
   sub->add_flag("--fig8", flags->fig8,
                 "Run the four built-in Fig. 8 scenarios on the 38 mm Fig. 8 segment");
   sub->add_option("--scenarios", flags->scenarios,
@@ -198,7 +201,7 @@ Runner register_disks(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--disk-tolerance", flags->disk_tolerance,
                   "Scaled residual tolerance of the disk model (default 1e-6)")
-      ->check(CLI::PositiveNumber);
+      ->check(number_in(limits::kMinTolerance, limits::kMaxTolerance));
   sub->add_option("--max-step", flags->max_step,
                   "Largest RK4 step along a rod, e.g. 0.5mm (default length/96) [m]");
   sub->add_option("--map", flags->map,
@@ -207,7 +210,7 @@ Runner register_disks(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("-o,--output", flags->output, "HDF5 output of --map");
   sub->add_option("--threads", flags->threads, "Worker threads for --map (default: all cores)")
-      ->check(CLI::Range(1, 1024));
+      ->check(integer_in(1, 1024));
   sub->add_flag("--force", flags->force, "Overwrite the --map output");
   sub->add_flag("--quiet", flags->quiet, "No progress on stderr (--map)");
   return [sub, flags]() -> int {
@@ -234,6 +237,7 @@ Runner register_disks(CLI::App& app) {
       spec = f.solve.robot.empty() ? load_robot("").spec() : load_robot_file(f.solve.robot);
     }
     const Robot robot(spec);
+    print_robot_warnings(robot);
     if (cases.empty()) {
       Case c;
       c.name = "configuration";
@@ -246,8 +250,7 @@ Runner register_disks(CLI::App& app) {
     DiskOptions dopt;
     if (f.disk_tolerance > 0) dopt.tolerance = f.disk_tolerance;
     if (!f.max_step.empty()) {
-      dopt.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
-      if (!(dopt.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+      dopt.max_step = quantity_in(f.max_step, Dimension::length, "--max-step", kMinDiskStep, 1.0);
     }
     bool all_ok = true;
     nlohmann::json jall = nlohmann::json::array();

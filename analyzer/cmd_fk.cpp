@@ -19,6 +19,7 @@ Runner register_fk(CLI::App& app) {
     if (!sub->parsed()) return -1;
     const SolveFlags& f = *flags;
     const Robot robot = load_robot(f.robot);
+    print_robot_warnings(robot);
     const Conditions c = conditions_from_flags(robot, f);
     const FkOptions opt = options_from_flags(f);
     Workspace ws(robot);

@@ -35,6 +35,7 @@ Runner register_ik(CLI::App& app) {
     if (!sub->parsed()) return -1;
     IkFlags& f = *flags;
     const Robot robot = load_robot(f.solve.robot);
+    print_robot_warnings(robot);
     IkConditions c = ik_conditions_from_flags(robot, f);
     c.target.p = parse_vec3(f.target_position, Dimension::length, "--target-position");
     if (!f.target_rotation.empty()) {

@@ -15,7 +15,8 @@ Runner register_info(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "info", "Show a study file: study, axes, sizes, completion, failures by status, provenance");
   sub->add_option("file", *path, "Study output (out.h5, or an interrupted out.h5.partial)")->required();
-  sub->add_option("--config-lines", *lines, "Lines of the study config to show (default 12)");
+  sub->add_option("--config-lines", *lines, "Lines of the study config to show (default 12)")
+      ->check(integer_in(0, 100000));
   return [sub, path, lines]() -> int {
     if (!sub->parsed()) return -1;
     out::InfoOptions o;

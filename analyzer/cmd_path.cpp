@@ -29,6 +29,7 @@ struct PathFlags {
   std::string paper_height = "90mm";
   int check_steps = 0;
   bool cold = false;
+  bool force = false;
 };
 
 /// Reads a targets CSV: a header naming x, y, z and optionally all of r11..r33 (any
@@ -167,18 +168,22 @@ Runner register_path(CLI::App& app) {
   sub->add_flag("--refine", flags->ik.refine, "Polish each tip-to-base solution on the FK model");
   sub->add_option("--check-steps", flags->check_steps,
                   "Steps per region of the FK check of each solution (default: --steps)")
-      ->check(CLI::Range(1, 10000000));
+      ->check(integer_in(1, limits::kMaxStepsPerRegion));
   sub->add_flag("--cold", flags->cold, "Solve every target from a cold start (no warm starts)");
+  sub->add_flag("--force", flags->force,
+                "Overwrite an existing -o or --generate-paper-path file (never the --targets file)");
   return [sub, flags]() -> int {
     if (!sub->parsed()) return -1;
     PathFlags& f = *flags;
     const Robot robot = load_robot(f.ik.solve.robot);
+    print_robot_warnings(robot);
     IkOptions o = ik_options_from_flags(f.ik);
     o.refine = f.ik.refine;
     IkWorkspace ws(robot);
     if (!f.generate.empty()) {
       PaperPathOptions po;
-      po.height = parse_quantity(f.paper_height, Dimension::length, "--paper-height");
+      po.height = quantity_in(f.paper_height, Dimension::length, "--paper-height", 1e-6, INFINITY);
+      check_output_file(f.generate, "--generate-paper-path", f.targets, "--targets", f.force);
       const PaperPath p = make_paper_path(robot, ws, po, o);
       std::ofstream out(f.generate);
       if (!out) throw InputError("--generate-paper-path: cannot write \"" + f.generate + "\"");
@@ -190,6 +195,7 @@ Runner register_path(CLI::App& app) {
     }
     if (f.targets.empty()) throw InputError("--targets is required (or --generate-paper-path FILE)");
     if (f.output.empty()) throw InputError("-o/--output is required with --targets");
+    check_output_file(f.output, "-o", f.targets, "--targets", f.force);
     bool has_rot = false;
     const std::vector<Pose> targets = read_targets(f.targets, &has_rot);
     IkConditions base = ik_conditions_from_flags(robot, f.ik);

@@ -241,6 +241,7 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
 int run_study(const RunFlags& f, const std::string& command_line) {
   const bool embedded = f.study.empty();
   const grid::Study study = embedded ? grid::default_study() : grid::load_study_file(f.study);
+  if (!f.quiet) print_robot_warnings(Robot(study.robot, study.robot_source));
   const auto backend = grid::parse_backend(f.backend);
   if (!backend) throw InputError("--backend \"" + f.backend + "\": expected tbb or openmp");
   fs::path output = f.output;
@@ -298,21 +299,21 @@ Runner register_run(CLI::App& app) {
                   "current directory)");
   sub->add_option("--backend", f->backend, "Parallel backend: tbb (default) or openmp")
       ->check(CLI::IsMember({"tbb", "openmp"}));
-  sub->add_option("--threads", f->threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  sub->add_option("--threads", f->threads, "Worker threads (default: all cores)")->check(integer_in(1, 1024));
   sub->add_flag("--quiet,-q", f->quiet, "No progress or summary (errors and the output path only)");
   sub->add_flag("--force", f->force, "Overwrite an existing output and discard an interrupted .partial");
   sub->add_flag("--resume", f->resume,
                 "Continue an interrupted run from OUT.h5.partial (refused if the study changed)");
   sub->add_option("--flush-interval", f->flush_interval,
                   "Flush the file at least this often [s] (default 5; a kill loses at most this much)")
-      ->check(CLI::Range(0.0, 3600.0));
+      ->check(number_in(0.0, 3600.0));
   sub->add_option("--deflate", f->deflate,
                   "Deflate level of the datasets, 0 (shuffle only, fastest) to 9 (default 4); "
                   "the data read back is the same")
-      ->check(CLI::Range(0, 9));
+      ->check(integer_in(0, 9));
   sub->add_option("--progress-interval", f->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal (default 5)")
-      ->check(CLI::Range(0.0, 3600.0));
+      ->check(number_in(0.0, 3600.0));
 #ifdef VCMAP_MPI
   sub->add_option("--distribution", f->distribution,
                   "Under mpirun: rows to ranks in static blocks, or dynamic (a shared counter; default)")

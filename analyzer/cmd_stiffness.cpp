@@ -253,6 +253,7 @@ Runner register_stiffness(CLI::App& app) {
       throw InputError("--csv, --lengths, --angles and --routing-length need --fig7");
     }
     const Robot robot = load_robot(f.solve.robot);
+    print_robot_warnings(robot);
     const Conditions c = conditions_from_flags(robot, f.solve);
     const FkOptions opt = options_from_flags(f.solve);
     StiffnessOptions so;

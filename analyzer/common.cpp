@@ -1,11 +1,113 @@
 #include "analyzer/common.hpp"
 
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <limits>
 #include <sstream>
 
 #include "core/model/units.hpp"
 
 namespace vcmap::cli {
+
+namespace {
+
+std::string g_text(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+std::string dquote(const std::string& s) { return "\"" + s + "\""; }
+
+}  // namespace
+
+std::string range_text(double lo, double hi, bool integer, const std::string& unit) {
+  const std::string noun = integer ? "an integer" : "a number";
+  const std::string u = unit.empty() ? "" : " " + unit;
+  auto num = [&](double v) { return integer ? std::to_string(static_cast<long long>(v)) : g_text(v); };
+  const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+  if (has_lo && has_hi) return noun + " from " + num(lo) + " to " + num(hi) + u;
+  if (has_lo) return noun + " >= " + num(lo) + u;
+  if (has_hi) return noun + " <= " + num(hi) + u;
+  return "a finite number" + u;
+}
+
+CLI::Validator number_in(double lo, double hi) {
+  const std::string expected = range_text(lo, hi, false);
+  return CLI::Validator(
+      [lo, hi, expected](std::string& text) -> std::string {
+        // strtod is what CLI11 converts a double flag with; it also reads "nan" and "inf".
+        char* end = nullptr;
+        errno = 0;
+        const double v = text.empty() ? NAN : std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size()) {
+          return dquote(text) + " is not a number: expected " + expected;
+        }
+        if (!std::isfinite(v) || errno == ERANGE) {
+          return dquote(text) + " is not a finite number: expected " + expected;
+        }
+        if (!(v >= lo && v <= hi)) return dquote(text) + " is out of range: expected " + expected;
+        return {};
+      },
+      "in [" + g_text(lo) + ", " + g_text(hi) + "]");
+}
+
+CLI::Validator integer_in(long long lo, long long hi) {
+  const std::string expected = range_text(static_cast<double>(lo), static_cast<double>(hi), true);
+  return CLI::Validator(
+      [lo, hi, expected](std::string& text) -> std::string {
+        // Base 0 as CLI11's own integer conversion (so "0x10" is 16 in both).
+        char* end = nullptr;
+        errno = 0;
+        const long long v = text.empty() ? 0 : std::strtoll(text.c_str(), &end, 0);
+        if (text.empty() || end != text.c_str() + text.size()) {
+          return dquote(text) + " is not an integer: expected " + expected;
+        }
+        if (errno == ERANGE || v < lo || v > hi) return dquote(text) + " is out of range: expected " + expected;
+        return {};
+      },
+      "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+double quantity_in(const std::string& text, Dimension dim, const std::string& flag, double lo, double hi) {
+  const double v = parse_quantity(text, dim, flag);
+  if (!(v >= lo && v <= hi)) {
+    const std::string unit = si_unit(dim);
+    throw InputError(flag + ": " + dquote(text) + " = " + g_text(v) + (unit.empty() ? "" : " " + unit) +
+                     " is out of range: expected " + range_text(lo, hi, false, unit));
+  }
+  return v;
+}
+
+void check_output_file(const std::string& output, const std::string& flag, const std::string& input,
+                       const std::string& input_flag, bool force) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!input.empty() && fs::equivalent(output, input, ec)) {
+    throw InputError(flag + " " + output + ": is the same file as " + input_flag + " " + input +
+                     ": refusing to overwrite the input; choose another output file");
+  }
+  if (fs::is_directory(output, ec)) {
+    throw InputError(flag + " " + output + ": is a directory: expected a file name");
+  }
+  if (!force && fs::exists(fs::symlink_status(output, ec))) {
+    throw InputError(flag + " " + output + ": the file exists; pass --force to overwrite it, or choose another " +
+                     flag);
+  }
+  const fs::path dir = fs::absolute(output, ec).parent_path();
+  if (!fs::is_directory(dir, ec)) {
+    throw InputError(flag + " " + output + ": folder '" + dir.string() + "' does not exist: expected an existing folder");
+  }
+}
+
+void print_robot_warnings(const Robot& robot) {
+  for (const std::string& w : robot.warnings()) std::cerr << "vcmap: warning: " << w << "\n";
+}
 
 void add_solve_flags(CLI::App* app, SolveFlags* f, bool with_actuation) {
   app->add_option("--robot", f->robot, "Robot YAML (default: the embedded paper robot)")
@@ -27,7 +129,7 @@ void add_solve_flags(CLI::App* app, SolveFlags* f, bool with_actuation) {
   app->add_option("--distributed-force", f->distributed_force,
                   "Distributed force per unit length on the flexible length, world, x,y,z [N/m]");
   app->add_option("--steps", f->steps, "Integration steps per region (default 16 for RK4)")
-      ->check(CLI::Range(1, 10000000));
+      ->check(integer_in(1, limits::kMaxStepsPerRegion));
   app->add_option("--integrator", f->integrator, "rk4 (default) or euler (the paper's method)")
       ->check(CLI::IsMember({"rk4", "euler"}));
   app->add_option("--jacobian", f->jacobian,
@@ -35,7 +137,7 @@ void add_solve_flags(CLI::App* app, SolveFlags* f, bool with_actuation) {
                   "cd (central differences)")
       ->check(CLI::IsMember({"ad", "fd", "cd"}));
   app->add_option("--tolerance", f->tolerance, "Scaled residual tolerance (default 1e-8: adds < 1 nm of tip error on the paper robot)")
-      ->check(CLI::PositiveNumber);
+      ->check(number_in(limits::kMinTolerance, limits::kMaxTolerance));
   app->add_flag("--json", f->json, "Print one JSON object instead of text");
 }
 

@@ -12,6 +12,7 @@
 #include "core/solvers/fk.hpp"
 #include "core/model/units.hpp"
 #include "core/model/robot.hpp"
+#include "core/model/limits.hpp"
 
 namespace vcmap::cli {
 
@@ -34,6 +35,33 @@ struct SolveFlags {
   double tolerance = 0;           ///< 0 = library default
   bool json = false;
 };
+
+/// CLI11 check of a numeric flag: the text must be a finite number from `lo` to `hi`
+/// (inclusive). Rejects nan, inf and out-of-range values with a message naming the value
+/// and the range ("--tolerance: \"nan\" is not a finite number: expected a number from
+/// 1e-15 to 0.01"); CLI11 puts the flag in front.
+CLI::Validator number_in(double lo, double hi);
+/// As number_in, for an integer flag (no fraction, no exponent).
+CLI::Validator integer_in(long long lo, long long hi);
+
+/// "a number from 1e-15 to 0.01", "a number >= 0", "an integer from 1 to 100000": the
+/// range as the messages and README state it.
+std::string range_text(double lo, double hi, bool integer, const std::string& unit = "");
+
+/// parse_quantity of a flag, then a range check [lo, hi] (either may be infinite);
+/// throws InputError "FLAG: \"TEXT\" = V UNIT is out of range: expected ...".
+double quantity_in(const std::string& text, Dimension dim, const std::string& flag, double lo, double hi);
+
+/// Refuses (InputError, exit 2) to write `output` (given with `flag`) when it is the same
+/// file as `input` (given with `input_flag`; also through symlinks, hard links or another
+/// spelling of the path: std::filesystem::equivalent), when it is a directory or its folder
+/// does not exist, and, without `force`, when it exists.
+void check_output_file(const std::string& output, const std::string& flag, const std::string& input,
+                       const std::string& input_flag, bool force);
+
+/// Prints the robot's warnings (core/model/robot.hpp Robot::warnings(), e.g. unevenly
+/// spaced rods) to stderr as "vcmap: warning: ...": the library returns them, the CLI says them.
+void print_robot_warnings(const Robot& robot);
 
 /// Adds --robot, --theta, --delta, --rods, --feed, --base-rotation, --tip-force,
 /// --tip-moment, --distributed-force, --steps, --integrator, --jacobian, --tolerance,

@@ -54,7 +54,7 @@ inline void add_ik_flags(CLI::App* app, IkFlags* f, bool path) {
   app->add_option("--rotation-tolerance", f->rotation_tolerance, "IK orientation tolerance (default 1e-8) [rad]");
   app->add_option("--max-feed", f->max_feed, "Upper bound of a free feed (default: none) [m]");
   app->add_option("--max-iterations", f->max_iterations, "IK iteration budget per stage (default 50)")
-      ->check(CLI::Range(1, 100000));
+      ->check(integer_in(1, limits::kMaxIterations));
 }
 
 /// Loads, fixed feed / base rotation and target frame from the flags (the target pose is
@@ -79,13 +79,17 @@ inline IkOptions ik_options_from_flags(const IkFlags& f) {
   if (f.solve.tolerance > 0) o.fk_tolerance = f.solve.tolerance;
   if (f.method == "tip-to-base") o.method = IkMethod::tip_to_base;
   if (f.method == "dls") o.method = IkMethod::damped_least_squares;
+  // Ranges: README "Accepted ranges of numbers". A tolerance under 1e-15 is below double
+  // rounding of the pose; 1 m or pi rad would accept anything.
   if (!f.position_tolerance.empty()) {
-    o.position_tolerance = parse_quantity(f.position_tolerance, Dimension::length, "--position-tolerance");
+    o.position_tolerance =
+        quantity_in(f.position_tolerance, Dimension::length, "--position-tolerance", limits::kMinTolerance, 1.0);
   }
   if (!f.rotation_tolerance.empty()) {
-    o.rotation_tolerance = parse_quantity(f.rotation_tolerance, Dimension::angle, "--rotation-tolerance");
+    o.rotation_tolerance = quantity_in(f.rotation_tolerance, Dimension::angle, "--rotation-tolerance",
+                                       limits::kMinTolerance, std::numbers::pi);
   }
-  if (!f.max_feed.empty()) o.max_feed = parse_quantity(f.max_feed, Dimension::length, "--max-feed");
+  if (!f.max_feed.empty()) o.max_feed = quantity_in(f.max_feed, Dimension::length, "--max-feed", 0.0, INFINITY);
   if (f.max_iterations > 0) o.max_iterations = f.max_iterations;
   std::string err;
   if (!o.IsValid(&err)) {

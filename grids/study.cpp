@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include "core/model/config.hpp"
+#include "core/model/limits.hpp"
+#include "grids/axis_checks.hpp"
 #include "grids/reserved_names.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"
@@ -125,7 +127,7 @@ std::vector<double> read_per_segment(const YamlNode& n, Dimension dim, int segme
 /// Values of an axis entry: exactly one of `values`, `linspace`, `logspace`.
 std::vector<double> read_axis_values(const YamlNode& entry, Dimension dim) {
   entry.exclusive_keys({"values", "linspace", "logspace"}, true);
-  constexpr int kMaxCount = 100'000'000;
+  constexpr int kMaxCount = limits::kMaxAxisValues;
   if (const auto v = entry.find("values")) {
     return v->as_quantity_list(dim);
   }
@@ -154,6 +156,7 @@ std::vector<double> read_axis_values(const YamlNode& entry, Dimension dim) {
   const double a = start_n.as_quantity(dim);
   const double b = stop_n.as_quantity(dim);
   const int count = count_n.as_int(1, kMaxCount);
+  check_spacing(spec, key, a, b, count, written(start_n), written(stop_n));
   if (!lin && (!(a * b > 0))) {
     spec.fail(std::string(key) + " [" + written(start_n) + ", " + written(stop_n) +
               "] is invalid: expected start and stop non-zero and of the same sign "
@@ -229,6 +232,7 @@ void read_member(const YamlNode& entry, const RobotSpec& robot, StudyKind kind, 
                          : entry.find("linspace") ? entry.at("linspace")
                                                   : entry.at("logspace");
   check_domain(*p, *values, vnode);
+  if (allow_name) check_distinct(vnode, p->name, *values, si_unit(p->dim));  // zips: check_zip_distinct
 }
 
 std::string read_text_file(const std::string& path) {
@@ -257,7 +261,7 @@ void read_solver(const YamlNode& s, Study* study) {
   if (const auto n = s.find("integrator")) {
     o.integrator = n->as_choice({"rk4", "euler"}) == "rk4" ? Integrator::rk4 : Integrator::euler;
   }
-  o.steps_per_region = s.integer_or("steps_per_region", o.steps_per_region, 1, 10'000'000);
+  o.steps_per_region = s.integer_or("steps_per_region", o.steps_per_region, 1, limits::kMaxStepsPerRegion);
   if (const auto n = s.find("jacobian")) {
     const std::string j = n->as_choice({"ad", "fd", "cd"});
     o.jacobian = j == "ad"   ? JacobianMethod::automatic
@@ -265,14 +269,14 @@ void read_solver(const YamlNode& s, Study* study) {
                              : JacobianMethod::central_difference;
   }
   o.jacobian_steps_per_region =
-      s.integer_or("jacobian_steps_per_region", o.jacobian_steps_per_region, 0, 10'000'000);
+      s.integer_or("jacobian_steps_per_region", o.jacobian_steps_per_region, 0, limits::kMaxStepsPerRegion);
   if (const auto n = s.find("tolerance")) {
     o.tolerance = n->as_quantity(Dimension::dimensionless);
-    if (!(o.tolerance > 0)) {
-      n->fail("tolerance = " + written(*n) + " is invalid: expected a number > 0 (e.g. 1e-8)");
+    if (!(o.tolerance >= limits::kMinTolerance && o.tolerance <= limits::kMaxTolerance)) {
+      n->fail("tolerance = " + written(*n) + " is invalid: expected a number from 1e-15 to 0.01 (e.g. 1e-8)");
     }
   }
-  o.max_iterations = s.integer_or("max_iterations", o.max_iterations, 1, 100000);
+  o.max_iterations = s.integer_or("max_iterations", o.max_iterations, 1, limits::kMaxIterations);
   o.broyden = s.boolean_or("broyden", o.broyden);
   o.max_broyden_iterations = s.integer_or("max_broyden_iterations", o.max_broyden_iterations, 0, 100000);
   o.plain_newton = s.boolean_or("plain_newton", o.plain_newton);
@@ -391,19 +395,23 @@ void read_ik(const YamlNode& k, Study* s) {
     o.method = m == "auto" ? IkMethod::automatic : m == "tip_to_base" ? IkMethod::tip_to_base
                                                                       : IkMethod::damped_least_squares;
   }
-  auto positive = [&](const char* key, Dimension dim, double* out) {
+  // As --position-tolerance / --rotation-tolerance (README "Accepted ranges of numbers").
+  auto tolerance = [&](const char* key, Dimension dim, double hi, const char* range, double* out) {
     if (const auto n = k.find(key)) {
       *out = n->as_quantity(dim);
-      if (!(*out > 0)) n->fail(std::string(key) + " = " + written(*n) + " is invalid: expected a value > 0");
+      if (!(*out >= limits::kMinTolerance && *out <= hi)) {
+        n->fail(std::string(key) + " = " + written(*n) + " is invalid: expected " + range);
+      }
     }
   };
-  positive("position_tolerance", Dimension::length, &o.position_tolerance);
-  positive("rotation_tolerance", Dimension::angle, &o.rotation_tolerance);
+  tolerance("position_tolerance", Dimension::length, 1.0, "a length from 1e-15 to 1 m", &o.position_tolerance);
+  tolerance("rotation_tolerance", Dimension::angle, std::numbers::pi, "an angle from 1e-15 to pi rad",
+            &o.rotation_tolerance);
   o.max_iterations = k.integer_or("max_iterations", o.max_iterations, 1, 100000);
   if (const auto n = k.find("integrator")) {
     o.integrator = n->as_choice({"rk4", "euler"}) == "rk4" ? Integrator::rk4 : Integrator::euler;
   }
-  o.steps_per_region = k.integer_or("steps_per_region", o.steps_per_region, 1, 10'000'000);
+  o.steps_per_region = k.integer_or("steps_per_region", o.steps_per_region, 1, limits::kMaxStepsPerRegion);
   o.continuation = k.boolean_or("continuation", o.continuation);
   o.refine = k.boolean_or("refine", o.refine);
   if (const auto n = k.find("orientation_weight")) {
@@ -602,6 +610,63 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
   }
 }
 
+const char* conditions_key(LoadKind k) {
+  switch (k) {
+    case LoadKind::tip_force: return "tip_force";
+    case LoadKind::tip_moment: return "tip_moment";
+    case LoadKind::ring_force: return "ring_force";
+    case LoadKind::ring_moment: return "ring_moment";
+    case LoadKind::distributed_force: return "distributed_force";
+    case LoadKind::distributed_moment: return "distributed_moment";
+  }
+  return "";
+}
+
+/// A fixed condition that an axis also sets would be replaced at every point without a
+/// word (conditions.delta: [90deg, 0] with a delta1 axis never computes delta1 = 90deg).
+/// Refused, unless the fixed value is 0: the placeholder a per-segment list needs for its
+/// swept entries (theta: [0, 45deg] with a theta1 axis). README "Studies" documents this.
+void check_overridden_conditions(const Study& s, const YamlNode& c, const std::vector<YamlNode>& axis_nodes) {
+  Loads loads = s.conditions.loads;
+  const Actuation& act = s.conditions.actuation;
+  const bool config = act.kind == Actuation::Kind::configuration;
+  for (std::size_t a = 0; a < s.axes.size(); ++a) {
+    for (const Parameter& p : s.axes[a].params) {
+      std::string key;
+      int item = -1;  // index into the key's list, -1 for a scalar key
+      double value = 0;
+      if (config && (p.target == Target::theta || p.target == Target::delta)) {
+        key = p.target == Target::theta ? "theta" : "delta";
+        item = p.segment;
+        value = (p.target == Target::theta ? act.theta : act.delta)[p.segment];
+      } else if (!config && p.target == Target::rod_displacement) {
+        key = "rods";
+        item = p.segment;
+        value = act.q[p.segment][p.rod];
+      } else if (p.target == Target::feed || p.target == Target::base_rotation) {
+        key = p.target == Target::feed ? "feed" : "base_rotation";
+        value = (p.target == Target::feed ? s.conditions.feed : s.conditions.base_rotation).value_or(0.0);
+      } else if (p.target == Target::load_component) {
+        key = conditions_key(p.load);
+        const bool ring = p.load == LoadKind::ring_force || p.load == LoadKind::ring_moment;
+        item = ring ? p.segment : p.component;
+        size_ring_loads(loads, p.load, static_cast<int>(s.robot.segments.size()));
+        value = load_vector(loads, p.load, p.segment)[p.component];
+      } else {
+        continue;
+      }
+      if (value == 0 || !c.has(key)) continue;
+      const YamlNode n = c.at(key);
+      const YamlNode at = item >= 0 && n.is_list() && static_cast<std::size_t>(item) < n.size() ? n.item(item) : n;
+      at.fail("conditions." + key + (item >= 0 ? "[" + std::to_string(item) + "]" : "") + " sets " + p.name +
+              " = " + fmt(value) + " " + si_unit(p.dim) + ", but axis " + s.axes[a].name + " (line " +
+              std::to_string(axis_nodes[a].line()) + ") sets " + p.name +
+              " at every point, so the fixed value would never be used: expected 0 there (a placeholder), "
+              "or no " + p.name + " axis");
+    }
+  }
+}
+
 /// Cross-checks of an IK study: a target position, orientation axes only for full-pose
 /// targets, the tip-to-base method only where it applies, no axis named like an output.
 void check_ik(const Study& s, const YamlNode& root, const std::vector<YamlNode>& axis_nodes) {
@@ -745,6 +810,16 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
         ax.params.push_back(p);
         ax.values.push_back(std::move(v));
       }
+      // A zipped member may repeat a value (delta1 stays while delta2 moves); the tuples may not.
+      if (const auto [i, j] = first_repeat(ax.values); j != 0) {
+        std::string names, tuple;
+        for (std::size_t m = 0; m < ax.params.size(); ++m) {
+          names += (m ? ", " : "") + ax.params[m].name;
+          tuple += (m ? ", " : "") + format_exact(ax.values[m][j]);
+        }
+        zip->fail("zipped value " + std::to_string(j + 1) + " of (" + names + ") = (" + tuple + ") repeats value " +
+                  std::to_string(i + 1) + ": expected distinct combinations along an axis");
+      }
     } else {
       Parameter p;
       std::vector<double> v;
@@ -780,6 +855,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
     s.conditions.actuation = Actuation::rods(std::move(q));
   }
   check_axes(s, axes_node, axis_nodes);
+  if (const auto c = root.find("conditions")) check_overridden_conditions(s, *c, axis_nodes);
   if (s.kind == StudyKind::ik) check_ik(s, root, axis_nodes);
 
   // The fixed conditions must be valid for the base robot (e.g. differential rods).

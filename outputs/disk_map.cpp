@@ -19,6 +19,7 @@
 #include "core/model/config.hpp"
 #include "core/paper/fig8.hpp"
 #include "core/model/units.hpp"
+#include "grids/axis_checks.hpp"
 #include "outputs/study_writer.hpp"
 
 namespace vcmap::out {
@@ -36,6 +37,7 @@ std::vector<double> axis_values(const YamlNode& entry, Dimension dim) {
   if (const auto v = entry.find("values")) {
     auto out = v->as_quantity_list(dim);
     if (out.empty()) v->fail("expected at least one value");
+    grid::check_distinct(*v, entry.path().substr(entry.path().rfind('.') + 1), out, si_unit(dim));
     return out;
   }
   const YamlNode spec = entry.at("linspace");
@@ -56,6 +58,7 @@ std::vector<double> axis_values(const YamlNode& entry, Dimension dim) {
   const YamlNode count_n = part(2, "count");
   const double a = start_n.as_quantity(dim), b = stop_n.as_quantity(dim);
   const int count = count_n.as_int(1, 10000);
+  grid::check_spacing(spec, "linspace", a, b, count, start_n.as_string(), stop_n.as_string());
   std::vector<double> out(count);
   for (int k = 0; k < count; ++k)
     out[k] = count == 1 ? a : a + (b - a) * (static_cast<double>(k) / (count - 1));
@@ -129,12 +132,13 @@ DiskMapConfig parse_disk_map(const std::string& text, const std::string& source_
     s->check_keys({"disk_tolerance", "max_step", "max_continuation_steps", "vcm_steps_per_region"});
     if (const auto t = s->find("disk_tolerance")) {
       const double v = t->as_quantity(Dimension::dimensionless);
-      if (!(v > 0 && v < 1)) t->fail("disk_tolerance = " + t->as_string() + ": expected a number in (0, 1)");
+      if (!(v >= 1e-15 && v <= 1e-2)) t->fail("disk_tolerance = " + t->as_string() + ": expected a number from 1e-15 to 0.01");
       c.disk_options.tolerance = v;
     }
     if (const auto t = s->find("max_step")) {
       const double v = t->as_quantity(Dimension::length);
-      if (!(v > 0)) t->fail("max_step = " + t->as_string() + ": expected a length > 0, e.g. 0.5mm");
+      // >= 1 um as --max-step: a smaller step multiplies the RK4 steps per rod span past 10^5.
+      if (!(v >= 1e-6 && v <= 1.0)) t->fail("max_step = " + t->as_string() + ": expected a length from 1um to 1m, e.g. 0.5mm");
       c.disk_options.max_step = v;
     }
     c.disk_options.max_continuation_steps = s->integer_or("max_continuation_steps", 400, 1, 100000);
@@ -164,6 +168,7 @@ DiskMapConfig parse_disk_map(const std::string& text, const std::string& source_
       c.disks.push_back(v.as_int(1, 1000));
     }
     if (c.disks.empty()) v.fail("expected at least one disk count");
+    grid::check_distinct(v, "disks", std::vector<double>(c.disks.begin(), c.disks.end()), "");
   }
   c.load = {0.0};
   if (const auto l = axes.find("load")) {

@@ -93,6 +93,46 @@ TEST(PlotScript, RendersFiguresAndNamesWhatExistsOnErrors) {
   EXPECT_EQ(std::string(sig), "%PDF");
 }
 
+// Hostile arguments (issue 16): each ends with exit code 2 and one "vcmap-plot: error:"
+// line naming the argument, never a traceback, and writes no figure.
+TEST(PlotScript, RefusesBadOutputsCountsAndAnFkFileForReach) {
+  TempDir dir;
+  const fs::path path = dir / "study.h5";
+  write_rows(path, synthetic_schema(), {}).finalize({}, true);
+  const std::string f = quote(path.string());
+  const std::vector<std::string> cases = {
+      "map " + f + " tip_discrepancy --x delta1 --y theta1 -o /nonexistent/x.png",
+      "map " + f + " tip_discrepancy --x delta1 --y theta1 -o " + quote((dir / "x.jpgg").string()),
+      "map " + f + " tip_discrepancy --x delta1 --y theta1 -o " + quote((dir / "noext").string()),
+      "reach " + f + " --x delta1 --y theta1 -o " + quote((dir / "reach.png").string()),
+  };
+  const CommandResult r = run_cases(dir, cases);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const std::string& needle : std::vector<std::string>{
+           "rc=2 vcmap-plot: error: -o /nonexistent/x.png: folder '/nonexistent' does not exist",
+           "x.jpgg: unknown figure format '.jpgg': expected a figure file ending in .png or .pdf",
+           "noext: no file extension",
+           "rc=2 vcmap-plot: error: reach maps an IK study"})
+    EXPECT_NE(r.output.find(needle), std::string::npos) << needle << "\n" << r.output;
+  EXPECT_EQ(r.output.find("rc=0"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("Traceback"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "x.jpgg"));
+  EXPECT_FALSE(fs::exists(dir / "reach.png"));
+  // Argument-level errors stop in argparse (usage error, exit 2) before the file is read.
+  const std::vector<std::pair<std::string, std::string>> bad_args = {
+      {"shapes " + f + " --max -3", "argument --max: -3 is out of range: expected an integer >= 0"},
+      {"workspace " + f + " --max x", "argument --max: 'x' is not an integer"},
+      {"map " + f + " status --x delta1 --y theta1 --dpi 0", "argument --dpi: 0 is out of range"}};
+  for (const auto& [args, needle] : bad_args) {
+    const CommandResult e = run_command(std::string(kPython) + " " +
+                                        quote(std::string(VCMAP_SOURCE_DIR) + "/outputs/python/vcmap_plot.py") +
+                                        " " + args);
+    EXPECT_EQ(e.exit_code, 2) << args << "\n" << e.output;
+    EXPECT_NE(e.output.find(needle), std::string::npos) << args << "\n" << e.output;
+    EXPECT_EQ(e.output.find("Traceback"), std::string::npos) << args << "\n" << e.output;
+  }
+}
+
 TEST(PlotScript, LauncherRuns) {
   const CommandResult r = run_command(plot_cmd() + " --help");
   EXPECT_EQ(r.exit_code, 0) << r.output;

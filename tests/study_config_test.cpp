@@ -346,7 +346,7 @@ TEST(StudyConfig, EveryConfigErrorNamesFileLineKeyValueAndExpectation) {
       {"steps", "solver: {steps_per_region: 0}\naxes: [{param: feed, values: [0]}]\n",
        {"bad.yaml:1: key solver.steps_per_region", "\"0\" is out of range"}},
       {"tolerance", "solver: {tolerance: 0}\naxes: [{param: feed, values: [0]}]\n",
-       {"bad.yaml:1: key solver.tolerance", "tolerance = 0 is invalid", "> 0"}},
+       {"bad.yaml:1: key solver.tolerance", "tolerance = 0 is invalid", "from 1e-15 to 0.01"}},
       {"continuation", "solver: {continuation: maybe}\naxes: [{param: feed, values: [0]}]\n",
        {"bad.yaml:1: key solver.continuation", "\"maybe\" is not an integer"}},
       {"warm start", "solver: {warm_start: 2}\naxes: [{param: feed, values: [0]}]\n",

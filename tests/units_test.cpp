@@ -254,7 +254,7 @@ TEST(Units, Names) {
   EXPECT_EQ(si_unit(Dimension::bending_stiffness), "N*m^2");
   EXPECT_EQ(si_unit(Dimension::force_per_length), "N/m");
   EXPECT_EQ(si_unit(Dimension::dimensionless), "");
-  EXPECT_EQ(unit_suffixes(Dimension::length), "m, cm, mm, um");
+  EXPECT_EQ(unit_suffixes(Dimension::length), "m, cm, mm, um, nm");
   EXPECT_EQ(unit_suffixes(Dimension::angle), "rad, mrad, deg");
   // Every dimension has a name, an SI unit and a suffix list (dimensionless: "%").
   for (int d = 0; d <= static_cast<int>(Dimension::dimensionless); ++d) {

@@ -32,6 +32,7 @@ constexpr std::array kUnits = {
     UnitDef{"cm", Dimension::length, -2, 1.0, true},
     UnitDef{"mm", Dimension::length, -3, 1.0, true},
     UnitDef{"um", Dimension::length, -6, 1.0, true},
+    UnitDef{"nm", Dimension::length, -9, 1.0, true},  // IK position tolerances (1nm)
 
     UnitDef{"rad", Dimension::angle, 0, 1.0, true},
     UnitDef{"mrad", Dimension::angle, -3, 1.0, true},

@@ -7,7 +7,7 @@
 //   parse_quantity("40g", Dimension::force, "--tip-force")  -> 0.3923  [N] (weight of 40 g)
 //
 // Accepted suffixes, by dimension (case-sensitive; "u", "µ" and "μ" all mean micro):
-//   length             m, cm, mm, um (µm)
+//   length             m, cm, mm, um (µm), nm
 //   angle              rad, mrad, deg (°)
 //   force              N, mN, uN, kN; kg, g, mg = the WEIGHT of that mass under
 //                      standard gravity g0 = 9.80665 m/s^2 (so "40g" = 0.392 N);
@@ -57,7 +57,7 @@ enum class Dimension {
 /// @param where  names the input in messages, e.g. "--theta" or
 ///               "study.yaml:12: key axes[0].values"
 /// @throws InputError "<where>: "<text>" is not a length: expected a number in m or
-///         with a unit suffix m, cm, mm, um" (and similar for empty text, NaN/inf,
+///         with a unit suffix m, cm, mm, um, nm" (and similar for empty text, NaN/inf,
 ///         garbage, trailing junk, out-of-range numbers).
 double parse_quantity(std::string_view text, Dimension dim, std::string_view where);
 
@@ -76,7 +76,7 @@ std::string dimension_name(Dimension dim);
 std::string si_unit(Dimension dim);
 
 /// The accepted unit suffixes of `dim`, comma separated, without aliases
-/// (e.g. "m, cm, mm, um"); used in error messages and help texts.
+/// (e.g. "m, cm, mm, um, nm"); used in error messages and help texts.
 std::string unit_suffixes(Dimension dim);
 
 /// Shortest decimal text that parses back (by parse_quantity or strtod) to exactly `v`,

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "core/model/limits.hpp"
 #include "core/numerics/newton.hpp"
 #include "core/solvers/shooting.hpp"
 
@@ -27,9 +28,9 @@ bool FkOptions::IsValid(std::string* error) const {
     if (error) *error = m;
     return false;
   };
-  if (steps_per_region < 1 || steps_per_region > 10'000'000) {
+  if (steps_per_region < 1 || steps_per_region > limits::kMaxStepsPerRegion) {
     return bad("steps_per_region = " + std::to_string(steps_per_region) +
-               " is invalid: expected an integer in [1, 10000000]");
+               " is invalid: expected an integer from 1 to " + std::to_string(limits::kMaxStepsPerRegion));
   }
   if (!(tolerance > 0) || !std::isfinite(tolerance)) {
     return bad("tolerance = " + std::to_string(tolerance) + " is invalid: expected a number > 0");

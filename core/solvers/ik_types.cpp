@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <string>
 
+#include "core/model/limits.hpp"
+
 namespace vcmap {
 
 const char* to_string(IkFrame f) { return f == IkFrame::tip ? "tip" : "ring_n"; }
@@ -37,9 +39,9 @@ bool IkOptions::IsValid(std::string* error) const {
     std::snprintf(b, sizeof b, "%g", v);
     return std::string(b);
   };
-  if (steps_per_region < 1 || steps_per_region > 10'000'000) {
+  if (steps_per_region < 1 || steps_per_region > limits::kMaxStepsPerRegion) {
     return bad("steps_per_region = " + std::to_string(steps_per_region) +
-               " is invalid: expected an integer in [1, 10000000]");
+               " is invalid: expected an integer from 1 to " + std::to_string(limits::kMaxStepsPerRegion));
   }
   if (jacobian_steps_per_region < 0) {
     return bad("jacobian_steps_per_region = " + std::to_string(jacobian_steps_per_region) +

@@ -3,7 +3,8 @@
 
 Run with Debian's /usr/bin/python3 (python3-xarray, python3-h5netcdf or python3-netcdf4,
 python3-matplotlib). Every subcommand takes the study file first and writes one figure
-with -o (PNG or PDF, chosen by the extension):
+with -o (PNG or PDF, or another format matplotlib writes, chosen by the extension; an
+unknown extension or a missing folder is refused before any work):
 
   vcmap-plot list      out.h5
   vcmap-plot map       out.h5 tip_discrepancy --x delta1 --y theta1 [--sel tip_force_y=0.5]
@@ -36,6 +37,7 @@ def load_modules():
     import numpy as _np
     import xarray as _xr
 
+    import matplotlib.backend_bases  # noqa: F401  (check_output: the writable formats)
     import matplotlib.colors  # noqa: F401  (reach: ListedColormap, BoundaryNorm)
     import matplotlib.lines  # noqa: F401
     import matplotlib.patches  # noqa: F401
@@ -166,9 +168,29 @@ def masked(ds, da, status):
     return da if ok is None else da.where(ok)
 
 
+def check_output(out):
+    """Refuses, before any work, a figure file whose format matplotlib cannot write or whose
+    folder does not exist or is not writable."""
+    ext = os.path.splitext(out)[1].lower().lstrip(".")
+    formats = sorted(matplotlib.backend_bases.FigureCanvasBase.get_supported_filetypes())
+    if ext not in formats:
+        raise PlotError("-o %s: %s: expected a figure file ending in .png or .pdf (or one of .%s)"
+                        % (out, "unknown figure format '.%s'" % ext if ext else "no file extension",
+                           ", .".join(formats)))
+    folder = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(folder):
+        raise PlotError("-o %s: folder '%s' does not exist: expected an existing folder" % (out, folder))
+    if not os.access(folder, os.W_OK):
+        raise PlotError("-o %s: folder '%s' is not writable" % (out, folder))
+
+
 def save(fig, out, dpi):
-    fig.savefig(out, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        fig.savefig(out, dpi=dpi, bbox_inches="tight")
+    except OSError as e:  # full disk, permissions changed meanwhile, ...
+        raise PlotError("-o %s: cannot write the figure: %s" % (out, e.strerror or e))
+    finally:
+        plt.close(fig)
     print("wrote", out)
 
 
@@ -373,13 +395,18 @@ def cmd_reach(ds, args):
     (flag_meanings of the status variable), with the CC model's reachable region
     outlined when the file has a CC status."""
     st = require_var(ds, args.var)
-    x, y = require_axis(ds, args.x), require_axis(ds, args.y)
-    if x == y:
-        raise PlotError("--x and --y are both '%s'" % x)
     meanings = str(st.attrs.get("flag_meanings", "")).split()
     values = [int(v) for v in np.atleast_1d(st.attrs.get("flag_values", range(len(meanings))))]
     if not meanings:
         raise PlotError("'%s' has no flag_meanings attribute: not a status variable" % args.var)
+    if "unreachable" not in meanings:
+        # FK studies have a status too (converged max_iterations diverged invalid_input).
+        raise PlotError("reach maps an IK study (kind: ik; status 'converged unreachable ...'), but %s is "
+                        "an FK study (status '%s'): use map, e.g. map %s status --x AXIS --y AXIS"
+                        % (args.file, " ".join(meanings), args.file))
+    x, y = require_axis(ds, args.x), require_axis(ds, args.y)
+    if x == y:
+        raise PlotError("--x and --y are both '%s'" % x)
     sel = parse_sel(args.sel)
     da, desc = select(ds, st, sel, keep=(x, y))
     grid = da.transpose(y, x).values.astype(float)
@@ -412,6 +439,28 @@ def cmd_reach(ds, args):
 # ---- command line ---------------------------------------------------------------------------
 
 
+def count_arg(text):
+    """An integer >= 0 (argparse type: a bad value is a usage error, exit 2)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError("'%s' is not an integer: expected an integer >= 0 (0: no limit)" % text)
+    if v < 0:
+        raise argparse.ArgumentTypeError("%d is out of range: expected an integer >= 0 (0: no limit)" % v)
+    return v
+
+
+def dpi_arg(text):
+    """Dots per inch, 1 to 2400 (a larger value makes a gigantic image)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError("'%s' is not an integer: expected an integer from 1 to 2400" % text)
+    if not 1 <= v <= 2400:
+        raise argparse.ArgumentTypeError("%d is out of range: expected an integer from 1 to 2400" % v)
+    return v
+
+
 def build_parser():
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("file", help="study file (out.h5; out.h5.partial is used if only it exists)")
@@ -422,7 +471,7 @@ def build_parser():
                         help="status variable; points with status != 0 are masked (default: status; '' for none)")
     common.add_argument("--title", help="figure title")
     common.add_argument("--cmap", default="viridis", help="matplotlib colormap")
-    common.add_argument("--dpi", type=int, default=120, help="resolution of PNG output (default: 120)")
+    common.add_argument("--dpi", type=dpi_arg, default=120, help="resolution of PNG output, 1 to 2400 (default: 120)")
 
     p = argparse.ArgumentParser(prog="vcmap-plot", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -437,7 +486,7 @@ def build_parser():
 
     s = sub.add_parser("shapes", parents=[common], help="backbone shapes as 3-D polylines")
     s.add_argument("--var", default="shape", help="shapes variable [..., sample, xyz] (default: shape)")
-    s.add_argument("--max", type=int, default=60, help="draw at most this many shapes (evenly spaced)")
+    s.add_argument("--max", type=count_arg, default=60, help="draw at most this many shapes (evenly spaced; 0: all)")
     s.add_argument("--color", default=None, help="colour shapes by a per-point variable or a grid axis (e.g. tip_discrepancy, theta1)")
 
     k = sub.add_parser("stiffness", parents=[common], help="directional stiffness k_x, k_y, k_z against an axis")
@@ -450,7 +499,7 @@ def build_parser():
     w = sub.add_parser("workspace", parents=[common], help="3-D cloud of tip positions")
     w.add_argument("--var", default="tip_position", help="tip positions [..., xyz] (default: tip_position)")
     w.add_argument("--color", default="tip_discrepancy", help="colour by a per-point variable or a grid axis ('' for none)")
-    w.add_argument("--max", type=int, default=0, help="draw at most this many points (0: all)")
+    w.add_argument("--max", type=count_arg, default=0, help="draw at most this many points (0: all)")
 
     r = sub.add_parser("reach", parents=[common], help="reachability map of an IK study over two axes")
     r.add_argument("--x", required=True, help="axis along x (e.g. target_x)")
@@ -468,6 +517,9 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     load_modules()
     try:
+        out = args.output or "%s_%s.png" % (os.path.splitext(args.file)[0], args.command)
+        if args.command != "list":
+            check_output(out)
         ds = open_study(args.file)
         with ds:
             if args.command == "workspace" and args.color and args.color not in ds.data_vars \
@@ -476,7 +528,6 @@ def main(argv=None):
                     args.color = args.status if args.status in ds.data_vars else None
             fig = COMMANDS[args.command](ds, args)
             if fig is not None:
-                out = args.output or "%s_%s.png" % (os.path.splitext(args.file)[0], args.command)
                 save(fig, out, args.dpi)
     except PlotError as e:
         print("vcmap-plot: error: %s" % e, file=sys.stderr)
