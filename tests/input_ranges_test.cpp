@@ -133,7 +133,7 @@ TEST(InputRanges, DegenerateLinspaceAndLogspace) {
 }
 
 TEST(InputRanges, AxisValueCountIsBounded) {
-  const Study s = grid::load_study_yaml("axes:\n  - {param: theta1, linspace: [0, 1, 1000000]}\n", "ok.yaml");
+  const grid::Study s = grid::load_study_yaml("axes:\n  - {param: theta1, linspace: [0, 1, 1000000]}\n", "ok.yaml");
   EXPECT_EQ(s.row_length(), 1'000'000u);
   expect_error("axes:\n  - {param: theta1, linspace: [0, 1, 1000001]}\n",
                {"bad.yaml:2: key axes[0].linspace[2]", "\"1000001\" is out of range", "from 1 to 1000000"});
@@ -149,7 +149,7 @@ TEST(InputRanges, RepeatedAxisValues) {
   // ... and a repeated combination is refused.
   expect_error("axes:\n  - zip:\n      - {param: theta1, values: [0, 10deg, 10deg]}\n"
                "      - {param: delta1, values: [0, 90deg, 90deg]}\n",
-               {"bad.yaml:3: key axes[0].zip", "zipped value 3 of (theta1, delta1)", "repeats value 2"});
+               {"bad.yaml:2: key axes[0].zip", "zipped value 3 of (theta1, delta1)", "repeats value 2"});
   expect_error("axes:\n  - {param: theta1, values: [.nan]}\n", {"bad.yaml:2: key axes[0].values", "not a finite number"});
 }
 

@@ -140,7 +140,7 @@ axes:
 TEST(StudyConfig, SolverOutputsAndConditions) {
   const Study s = load(R"(
 conditions:
-  theta: [10deg, 20deg]
+  theta: [0deg, 20deg]  # theta1: the axis (a fixed non-zero value would be refused)
   delta: [0deg, 90deg]
   feed: 40mm
   base_rotation: 15deg
