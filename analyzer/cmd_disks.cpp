@@ -1,6 +1,7 @@
 // vcmap disks: the VCM against the discrete-disk multi-rod Cosserat model (issue 8,
 // the paper's Fig. 8) for one configuration, or for the scenarios of a file / Fig. 8, or
-// an assumption map over bend angle, disk count and load (--map, HDF5 output).
+// an assumption map over bend angle, disk count and load (--map: a `kind: disks` study,
+// run through the study runner exactly as `vcmap run` runs it).
 #include <unistd.h>
 
 #include <yaml-cpp/yaml.h>
@@ -20,7 +21,7 @@
 #include "core/reference/disk_model.hpp"
 #include "core/paper/fig8.hpp"
 #include "core/model/units.hpp"
-#include "outputs/disk_map.hpp"
+#include "grids/study.hpp"
 #include "vcmap/version.hpp"
 
 namespace vcmap::cli {
@@ -39,14 +40,29 @@ struct DisksFlags {
   int threads = 0;
   bool force = false;
   bool quiet = false;
+  bool resume = false;
 };
 
-/// vcmap disks --map MAP.yaml -o OUT.h5: the assumption map (outputs/disk_map.hpp).
+/// A map file in the schema of vcmap before disk studies (no `kind`, `axes` a map of
+/// theta/disks/load) is refused with how to convert it.
+void refuse_old_map_schema(const std::string& path) {
+  const YamlDoc doc = YamlDoc::from_file(path);
+  const YamlNode root = doc.root();
+  if (!root.is_map() || root.has("kind") || !root.has("axes") || !root.at("axes").is_map()) return;
+  root.at("axes").fail(
+      "this is the assumption-map schema of earlier vcmap versions; --map now runs `kind: disks` studies "
+      "(the schema of configs/disks/assumption_map.yaml): add `kind: disks`, move delta/tip_force/tip_moment/"
+      "distributed_force under conditions:, solver.disk_tolerance/max_step/max_continuation_steps to "
+      "disk_model: (tolerance, ...), solver.vcm_steps_per_region to solver.steps_per_region, samples to "
+      "outputs.discrepancy_samples, and write the axes as a list: {param: tip_force, direction: [...], "
+      "values: [...], name: tip_load}, {param: disks, values: [...]}, {param: theta, ...}");
+}
+
+/// vcmap disks --map STUDY.yaml -o OUT.h5: a disk study (kind: disks) run exactly as
+/// `vcmap run STUDY.yaml -o OUT.h5` (resumable), with the disk solver flags applied.
 int run_map(const DisksFlags& f, const std::string& command_line) {
   if (f.output.empty()) throw InputError("--map needs -o OUT.h5");
   if (f.fig8 || !f.scenarios.empty()) throw InputError("--map excludes --fig8 and --scenarios");
-  if (std::filesystem::exists(f.output) && !f.force)
-    throw InputError("'" + f.output + "' exists; pass --force to overwrite it");
   {
     // Before hours of solving: the output's folder must exist and be writable.
     const std::filesystem::path dir = std::filesystem::absolute(f.output).parent_path();
@@ -58,36 +74,31 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
       throw InputError("-o " + f.output + ": folder '" + dir.string() + "' is not writable");
     }
   }
-  out::DiskMapConfig cfg = out::load_disk_map(f.map);
-  if (f.disk_tolerance > 0) cfg.disk_options.tolerance = f.disk_tolerance;
+  refuse_old_map_schema(f.map);
+  grid::Study study = grid::load_study_file(f.map);
+  if (study.kind != grid::StudyKind::disks) {
+    throw InputError(f.map + ": --map runs disk studies (kind: disks); this study is of another kind: run it "
+                     "with vcmap run " + f.map);
+  }
+  std::string base = "vcmap disks --map " + f.map;
+  if (f.disk_tolerance > 0) {
+    study.disk.options.tolerance = f.disk_tolerance;
+    base += " --disk-tolerance " + format_exact(f.disk_tolerance);
+  }
   if (!f.max_step.empty()) {
-    cfg.disk_options.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
-    if (!(cfg.disk_options.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+    study.disk.options.max_step = parse_quantity(f.max_step, Dimension::length, "--max-step");
+    if (!(study.disk.options.max_step > 0)) throw InputError("--max-step: " + f.max_step + " must be > 0");
+    base += " --max-step " + f.max_step;
   }
-  if (!f.quiet)
-    std::cerr << "map " << f.map << ": " << cfg.load.size() << " load x " << cfg.disks.size()
-              << " disks x " << cfg.theta.size() << " theta = " << cfg.points() << " points in "
-              << cfg.rows() << " rows" << (cfg.warm_start ? " (warm starts along theta)" : "") << "\n";
-  const std::size_t rows = cfg.rows();
-  const auto res = out::run_disk_map(cfg, f.threads, [&](std::size_t done) {
-    if (!f.quiet) std::cerr << "  row " << done << "/" << rows << " done\n";
-  });
-  const std::string version = std::string("vcmap ") + VCMAP_VERSION + " (" + VCMAP_GIT_REVISION + ")";
-  out::write_disk_map(cfg, res, f.output, f.force,
-                      {{"history", out::iso_time_now() + " " + command_line},
-                       {"software", version}});
-  std::size_t ok = 0;
-  double disk_time = 0;
-  for (const auto& p : res.points) {
-    ok += p.disk_status == 0 && p.vcm_status == 0;
-    disk_time += p.disk_solve_time;
-  }
-  std::cout << "wrote " << f.output << ": " << res.points.size() << " points, " << ok
-            << " converged, " << std::fixed << std::setprecision(2) << res.seconds << " s on "
-            << res.threads << " thread(s), " << disk_time / std::max<std::size_t>(1, res.points.size())
-            << " s per disk solve\n"
-            << std::defaultfloat;
-  return ok == res.points.size() ? kExitOk : kExitNotConverged;
+  StudyRunRequest r;
+  r.study_path = f.map;
+  r.output = f.output;
+  r.threads = f.threads;
+  r.quiet = f.quiet;
+  r.force = f.force;
+  r.resume = f.resume;
+  r.resume_base = base;
+  return run_study_as_run(study, r, command_line);
 }
 
 struct Case {
@@ -202,13 +213,14 @@ Runner register_disks(CLI::App& app) {
   sub->add_option("--max-step", flags->max_step,
                   "Largest RK4 step along a rod, e.g. 0.5mm (default length/96) [m]");
   sub->add_option("--map", flags->map,
-                  "Assumption map: a YAML map config (e.g. configs/disks/assumption_map.yaml); "
-                  "writes HDF5 to -o")
+                  "Assumption map: a disk study (kind: disks, e.g. configs/disks/assumption_map.yaml), run "
+                  "as `vcmap run` runs it; writes HDF5 to -o")
       ->check(CLI::ExistingFile);
   sub->add_option("-o,--output", flags->output, "HDF5 output of --map");
   sub->add_option("--threads", flags->threads, "Worker threads for --map (default: all cores)")
       ->check(CLI::Range(1, 1024));
-  sub->add_flag("--force", flags->force, "Overwrite the --map output");
+  sub->add_flag("--force", flags->force, "Overwrite the --map output and discard an interrupted .partial");
+  sub->add_flag("--resume", flags->resume, "Continue an interrupted --map run from OUT.h5.partial");
   sub->add_flag("--quiet", flags->quiet, "No progress on stderr (--map)");
   return [sub, flags]() -> int {
     if (!sub->parsed()) return -1;
@@ -216,6 +228,8 @@ Runner register_disks(CLI::App& app) {
     if (!f.map.empty()) {
       std::string cmd = "vcmap disks --map " + f.map + " -o " + f.output;
       if (f.threads > 0) cmd += " --threads " + std::to_string(f.threads);
+      if (f.resume) cmd += " --resume";
+      if (f.force) cmd += " --force";
       return run_map(f, cmd);
     }
     if (!f.output.empty()) throw InputError("-o is only used with --map");

@@ -238,9 +238,11 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
   return kExitOk;
 }
 
-int run_study(const RunFlags& f, const std::string& command_line) {
+/// Runs `study` (loaded from f.study, or the embedded default when it is empty); the
+/// resume hint starts with `resume_base` (default "vcmap run STUDY").
+int run_loaded(const grid::Study& study, const RunFlags& f, const std::string& command_line,
+               std::string resume_base = {}) {
   const bool embedded = f.study.empty();
-  const grid::Study study = embedded ? grid::default_study() : grid::load_study_file(f.study);
   const auto backend = grid::parse_backend(f.backend);
   if (!backend) throw InputError("--backend \"" + f.backend + "\": expected tbb or openmp");
   fs::path output = f.output;
@@ -249,9 +251,8 @@ int run_study(const RunFlags& f, const std::string& command_line) {
                       : fs::path(fs::path(f.study).stem().string() + ".h5");
   }
   if (f.resume && f.force) throw InputError("--resume and --force exclude each other");
-  const std::string resume_cmd =
-      "vcmap run" + (embedded ? std::string() : " " + shell_quote(f.study)) + " -o " +
-      shell_quote(output.string()) + " --resume";
+  if (resume_base.empty()) resume_base = "vcmap run" + (embedded ? std::string() : " " + shell_quote(f.study));
+  const std::string resume_cmd = resume_base + " -o " + shell_quote(output.string()) + " --resume";
 
   out::RunOptions o;
   o.strategy = out::launched_by_mpi() && out::mpi_available() ? out::RunStrategy::mpi : out::RunStrategy::serial;
@@ -285,7 +286,23 @@ int run_study(const RunFlags& f, const std::string& command_line) {
   return report_run(report, f, resume_cmd);
 }
 
+int run_study(const RunFlags& f, const std::string& command_line) {
+  const grid::Study study = f.study.empty() ? grid::default_study() : grid::load_study_file(f.study);
+  return run_loaded(study, f, command_line);
+}
+
 }  // namespace
+
+int run_study_as_run(const grid::Study& study, const StudyRunRequest& r, const std::string& command_line) {
+  RunFlags f;
+  f.study = r.study_path;
+  f.output = r.output;
+  f.threads = r.threads;
+  f.quiet = r.quiet;
+  f.force = r.force;
+  f.resume = r.resume;
+  return run_loaded(study, f, command_line, r.resume_base);
+}
 
 Runner register_run(CLI::App& app) {
   auto f = std::make_shared<RunFlags>();

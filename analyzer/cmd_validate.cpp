@@ -44,6 +44,11 @@ int validate(const std::string& path) {
               << to_string(k.frame) << ", feed " << (k.feed ? "fixed" : "free") << ", base rotation "
               << (k.base_rotation ? "fixed" : "free") << ", method " << to_string(k.options.method) << ")\n";
   }
+  if (study.kind == grid::StudyKind::disks) {
+    std::cout << "kind: disks (each point the VCM and the discrete-disk model, compared; disk solves warm-started "
+              << (study.cold.warm_start ? "along the row" : "never") << "; " << study.outputs.discrepancy_samples
+              << " shape samples)\n";
+  }
   std::cout << "axes (outermost first; the last, " << study.axes.back().name
             << ", is the warm-started row):\n";
   for (const grid::GridAxis& a : study.axes) {

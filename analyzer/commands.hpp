@@ -4,6 +4,11 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
+
+namespace vcmap::grid {
+struct Study;
+}
 
 namespace vcmap::cli {
 
@@ -19,5 +24,17 @@ Runner register_validate(CLI::App& app);
 Runner register_info(CLI::App& app);
 Runner register_stiffness(CLI::App& app);
 Runner register_disks(CLI::App& app);
+
+/// What `vcmap disks --map` hands to the `vcmap run` machinery (cmd_run.cpp).
+struct StudyRunRequest {
+  std::string study_path;   ///< the study file (for messages)
+  std::string output;       ///< -o
+  int threads = 0;
+  bool quiet = false, force = false, resume = false;
+  std::string resume_base;  ///< the resume hint's command without -o/--resume
+};
+/// Runs a loaded study exactly as `vcmap run` does (progress, signals, resume hints,
+/// exit code).
+int run_study_as_run(const grid::Study& study, const StudyRunRequest& request, const std::string& command_line);
 
 }  // namespace vcmap::cli

@@ -1,4 +1,5 @@
-# Parallel grid engine (oneTBB / OpenMP) and study configs. Depends on core only.
+# Parallel grid engine (oneTBB / OpenMP) and study configs. Depends on core (and core/paper
+# for the built-in Fig. 8 robot of disk studies).
 # The default study (`vcmap run` without a file) is embedded from configs/studies/default.yaml.
 set(VCMAP_GRIDS_EMBED_DIR ${CMAKE_BINARY_DIR}/generated)
 file(READ ${CMAKE_SOURCE_DIR}/configs/studies/default.yaml VCMAP_DEFAULT_STUDY_YAML)
@@ -12,7 +13,7 @@ if(NOT VCMAP_MPI)
 endif()
 add_library(vcmap_grids STATIC ${VCMAP_GRIDS_SOURCES})
 target_include_directories(vcmap_grids PUBLIC ${VCMAP_GRIDS_EMBED_DIR})
-target_link_libraries(vcmap_grids PUBLIC vcmap_core TBB::tbb OpenMP::OpenMP_CXX Threads::Threads)
+target_link_libraries(vcmap_grids PUBLIC vcmap_core vcmap_paper TBB::tbb OpenMP::OpenMP_CXX Threads::Threads)
 if(VCMAP_MPI)
   target_link_libraries(vcmap_grids PUBLIC MPI::MPI_CXX)
   target_compile_definitions(vcmap_grids PUBLIC VCMAP_MPI=1)

@@ -22,6 +22,7 @@
 #include "core/solvers/ik.hpp"
 #include "core/reference/lumped_rod.hpp"
 #include "core/solvers/stiffness.hpp"
+#include "grids/engine_internal.hpp"
 #include "grids/output_catalogue.hpp"
 #include "grids/row_queue.hpp"
 
@@ -45,15 +46,7 @@ ResolvedConditions ramped(const ResolvedConditions& rc, double lambda) {
   return r;
 }
 
-/// C-order indices of flat index `flat` over `sizes`.
-void unravel(std::size_t flat, const std::vector<GridAxis>& axes, std::size_t count,
-             std::vector<std::size_t>* idx) {
-  for (std::size_t a = count; a-- > 0;) {
-    const std::size_t n = axes[a].size();
-    (*idx)[a] = flat % n;
-    flat /= n;
-  }
-}
+using detail::unravel;
 
 /// Recycles row buffers so that a run allocates at most queue + threads + 1 of them.
 class RowPool {
@@ -103,15 +96,6 @@ void RowResult::reset(const StudySchema& layout) {
 
 // ---- Engine internals ----------------------------------------------------------------
 
-/// The layout index of every output the point code fills (grids/output_catalogue.hpp),
-/// and of the zipped parameters.
-struct Engine::Columns : OutputSlots {
-  struct Zip {
-    int var, axis, param;
-  };
-  std::vector<Zip> zips;
-  std::vector<std::size_t> vpp;  ///< values per point of each variable
-};
 
 /// A load set by magnitude and/or direction angles.
 struct Engine::LoadPlan {
@@ -561,6 +545,10 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
 void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   if (study_.kind == StudyKind::ik) {
     solve_ik_row(row, w, out);
+    return;
+  }
+  if (study_.kind == StudyKind::disks) {
+    solve_disk_row(row, &w.idx, out);
     return;
   }
   const std::vector<GridAxis>& axes = study_.axes;

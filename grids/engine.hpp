@@ -167,6 +167,9 @@ class Engine {
  private:
   void solve_row(std::size_t row, Worker& w, RowResult* out) const;
   void solve_ik_row(std::size_t row, Worker& w, RowResult* out) const;
+  /// Disk studies (grids/disk_rows.cpp): the VCM and the disk model at each point of the
+  /// row, each disk solve warm-started from the last converged point of the row.
+  void solve_disk_row(std::size_t row, std::vector<std::size_t>* idx, RowResult* out) const;
   /// Compliance outputs (if requested) of the converged FK solution `sol` at point j.
   void store_compliance(Worker& w, const Robot& robot, std::size_t design, const FkSolution& sol,
                         RowResult* out, std::size_t j) const;

@@ -8,7 +8,7 @@ namespace {
 
 using S = OutputSlots;
 using Ctx = OutputContext;
-constexpr StudyKind FK = StudyKind::fk, IK = StudyKind::ik;
+constexpr StudyKind FK = StudyKind::fk, IK = StudyKind::ik, DK = StudyKind::disks;
 constexpr ValueType F64 = ValueType::f64, U8 = ValueType::u8, I32 = ValueType::i32;
 
 // When an output is stored (nullptr: always).
@@ -36,6 +36,7 @@ bool cc_free_phi(const Ctx& c) { return cc_actuation(c) && c.phi_free; }
 bool cc_rods(const Ctx& c) { return c.selection.cc && c.selection.rod_displacements; }
 bool cc_command(const Ctx& c) { return c.selection.cc_command; }
 bool cc_command_orientation(const Ctx& c) { return c.selection.cc_command && c.orientation; }
+bool timings(const Ctx& c) { return c.timings; }
 
 constexpr const char* kCompliance =
     "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
@@ -117,6 +118,40 @@ const OutputEntry kOutputs[] = {
      &S::lumped_k},
     {FK, "lumped_couple_error", F64, "", "rad", "lumped rod: tip orientation error of the matched actuation couple",
      lumped, &S::lumped_err},
+    // ---- Disk studies: the VCM against the discrete-disk model (grids/disk_rows.cpp). A
+    // discrepancy is NaN unless both models converged, a disk output unless the disk model did.
+    {DK, "status", U8, "", "",
+     "status of the comparison: converged when both models converged, else the disk model's status if it "
+     "failed, else the VCM's", nullptr, &S::status, OutputFlags::status},
+    {DK, "vcm_status", U8, "", "", "VCM solve status", nullptr, &S::vcm_status, OutputFlags::status},
+    {DK, "disk_status", U8, "", "", "disk-model solve status", nullptr, &S::disk_status, OutputFlags::status},
+    {DK, "disk_start", U8, "", "", "how the disk solve converged", nullptr, &S::disk_start, OutputFlags::disk_start},
+    {DK, "tip_discrepancy", F64, "", "m", "tip position discrepancy |p_disk - p_VCM|", nullptr, &S::d_pos},
+    {DK, "tip_discrepancy_percent", F64, "", "%",
+     "tip position discrepancy in percent of the length (segments + end effector)", nullptr, &S::tip_percent},
+    {DK, "shape_discrepancy_max", F64, "", "m", "max over the arc length of the shape discrepancy", nullptr,
+     &S::shape_max},
+    {DK, "shape_discrepancy_mean", F64, "", "m", "mean over the arc length of the shape discrepancy", nullptr,
+     &S::shape_mean},
+    {DK, "tip_angle_discrepancy", F64, "", "rad", "angle between the VCM and disk-model tip frames", nullptr,
+     &S::d_ang},
+    {DK, "tip_twist_discrepancy", F64, "", "rad", "z component of log(R_VCM^T R_disk) at the tip", nullptr,
+     &S::tip_twist},
+    {DK, "disk_max_twist", F64, "", "rad", "disk model: max over rods and arc length of the accumulated twist |int u_z|",
+     nullptr, &S::disk_twist},
+    {DK, "disk_max_torsion", F64, "", "rad/m", "disk model: max over rods and nodes of the twist rate |u_z|", nullptr,
+     &S::disk_torsion},
+    {DK, "disk_residual", F64, "", "1", "disk model: final scaled residual (max norm)", nullptr, &S::disk_residual},
+    {DK, "disk_iterations", I32, "", "1", "disk model: Newton iterations", nullptr, &S::disk_iterations},
+    {DK, "disk_continuation_steps", I32, "", "1", "disk model: accepted continuation steps", nullptr, &S::disk_steps},
+    {DK, "disk_unknowns", I32, "", "1", "disk model: unknowns", nullptr, &S::disk_unknowns},
+    {DK, "vcm_iterations", I32, "", "1", "VCM: solver iterations", nullptr, &S::vcm_iterations},
+    {DK, "disk_solve_time", F64, "", "s", "disk model: wall-clock solve time (not reproducible)", timings,
+     &S::disk_time},
+    {DK, "vcm_solve_time", F64, "", "s", "VCM: wall-clock solve time (not reproducible)", timings, &S::vcm_time},
+    {DK, "vcm_tip_position", F64, "xyz", "m", "VCM tip position", nullptr, &S::vcm_tip},
+    {DK, "disk_tip_position", F64, "xyz", "m", "disk-model tip position", nullptr, &S::disk_tip},
+    {DK, "disk_spacing", F64, "", "m", "disk spacing L/K of segment 1", nullptr, &S::disk_spacing},
 };
 
 constexpr TrailingEntry kTrailing[] = {
@@ -186,7 +221,7 @@ OutputContext context(const Study& s) {
       if (p.target == Target::feed) feed_free = false;
       if (p.target == Target::base_rotation) phi_free = false;
     }
-  return {s.outputs, s.ik.orientation, feed_free, phi_free};
+  return {s.outputs, s.disk.timings, s.ik.orientation, feed_free, phi_free};
 }
 
 /// Appends the trailing dimensions in `names` that the layout does not have yet (first
@@ -213,11 +248,22 @@ const std::set<std::string>& reserved_output_names() {
     // IK studies, kept so that no study that failed before loads now).
     std::set<std::string> out = {"done", "cc_iterations"};
     for (const OutputEntry& e : kOutputs)
-      if (e.reserved) out.insert(e.name);
+      if (e.reserved && e.kind != DK) out.insert(e.name);
     for (const TrailingEntry& t : kTrailing) out.insert(t.name);
     return out;
   }();
   return names;
+}
+
+const std::set<std::string>& reserved_output_names(StudyKind kind) {
+  static const std::set<std::string> disk_names = [] {
+    std::set<std::string> out = {"done"};
+    for (const OutputEntry& e : kOutputs)
+      if (e.kind == DK) out.insert(e.name);
+    for (const TrailingEntry& t : kTrailing) out.insert(t.name);
+    return out;
+  }();
+  return kind == DK ? disk_names : reserved_output_names();
 }
 
 /// The grid axes of `s`: the first parameter of each axis names it; the others are
@@ -268,6 +314,10 @@ StudySchema output_layout(const Study& s) {
     } else if (e.flags == OutputFlags::stability) {
       v.extra_attrs.emplace_back("flag_values", std::vector<std::uint8_t>{0, 1});
       v.extra_attrs.emplace_back("flag_meanings", std::string("unstable stable"));
+    } else if (e.flags == OutputFlags::disk_start) {
+      v.extra_attrs.emplace_back("flag_values", std::vector<std::uint8_t>{0, 1, 2, 3, 4});
+      v.extra_attrs.emplace_back("flag_meanings",
+                                 std::string("none vcm_guess warm_start warm_continuation straight_continuation"));
     }
   }
   // One variable per zipped parameter after the first of its axis.

@@ -35,11 +35,17 @@ struct OutputSlots {
   int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
   int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
       cc_rods = -1, cmd_pos_err = -1, cmd_rot_err = -1;
+  // Disk studies (tip_discrepancy and tip_angle_discrepancy fill d_pos and d_ang)
+  int vcm_status = -1, disk_status = -1, disk_start = -1, tip_percent = -1, shape_max = -1, shape_mean = -1,
+      tip_twist = -1, disk_twist = -1, disk_torsion = -1, disk_residual = -1, disk_iterations = -1,
+      disk_steps = -1, disk_unknowns = -1, vcm_iterations = -1, disk_time = -1, vcm_time = -1, vcm_tip = -1,
+      disk_tip = -1, disk_spacing = -1;
 };
 
 /// What decides whether a study stores an output.
 struct OutputContext {
   const OutputSelection& selection;
+  bool timings;      ///< disks: the wall-clock solve times are stored
   bool orientation;  ///< IK: full-pose targets
   bool feed_free;    ///< IK: the feed is an unknown (no fixed value, no axis)
   bool phi_free;     ///< IK: the base rotation is an unknown
@@ -50,6 +56,7 @@ enum class OutputFlags {
   none,
   status,     ///< flag_values 0..3, flag_meanings the status names of the study kind
   stability,  ///< flag_values 0, 1: "unstable stable"
+  disk_start, ///< flag_values 0..4: how the disk solve converged (DiskSolution::Start)
 };
 
 /// One output variable.

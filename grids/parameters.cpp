@@ -70,7 +70,14 @@ void set_end_effector_length(const Parameter&, double v, const RobotSpec&, Robot
   spec->end_effector_length = v;
 }
 
-void set_theta(const Robot&, const Parameter& p, double v, Conditions* c) { c->actuation.theta[p.segment] = v; }
+/// Bend angle of `p.segment`, or of every segment (`theta`).
+void set_theta(const Robot&, const Parameter& p, double v, Conditions* c) {
+  if (p.segment >= 0) {
+    c->actuation.theta[p.segment] = v;
+    return;
+  }
+  for (double& t : c->actuation.theta) t = v;
+}
 void set_delta(const Robot&, const Parameter& p, double v, Conditions* c) { c->actuation.delta[p.segment] = v; }
 void set_feed(const Robot&, const Parameter&, double v, Conditions* c) { c->feed = v; }
 void set_base_rotation(const Robot&, const Parameter&, double v, Conditions* c) { c->base_rotation = v; }
@@ -91,6 +98,16 @@ void set_load_component(const Robot& robot, const Parameter& p, double v, Condit
   load_vector(c->loads, p.load, p.segment)[p.component] = v;
 }
 
+/// Disks of `p.segment`, or of every segment (`disks`); the domain makes v a whole number.
+void set_disks(const Parameter& p, double v, std::vector<int>* disks) {
+  const int k = static_cast<int>(v);
+  if (p.segment >= 0) {
+    (*disks)[p.segment] = k;
+    return;
+  }
+  for (int& d : *disks) d = k;
+}
+
 void set_target_x(double v, TargetPose* t) { t->position.x() = v; }
 void set_target_y(double v, TargetPose* t) { t->position.y() = v; }
 void set_target_z(double v, TargetPose* t) { t->position.z() = v; }
@@ -105,8 +122,9 @@ constexpr Domain kPositiveLength{0, kInf, true, false, "a length > 0 [m]"};
 
 /// One entry per Target, in the order of the name listing (parameter_names).
 constexpr ParameterFamily kFamilies[] = {
-    {.target = Target::theta, .pattern = "theta{segment}", .role = Role::actuation, .dim = Dimension::angle,
-     .long_name = "bending angle of segment {segment}", .set_condition = set_theta},
+    {.target = Target::theta, .pattern = "theta{segment?}", .role = Role::actuation, .dim = Dimension::angle,
+     .long_name = "bending angle of segment {segment}", .long_name_all = "bending angle of every segment",
+     .set_condition = set_theta},
     {.target = Target::delta, .pattern = "delta{segment}", .role = Role::actuation, .dim = Dimension::angle,
      .long_name = "bending direction of segment {segment}", .set_condition = set_delta},
     {.target = Target::rod_displacement, .pattern = "q{segment}_{rod}", .role = Role::actuation,
@@ -173,6 +191,10 @@ constexpr ParameterFamily kFamilies[] = {
      .set_pose = set_target_azimuth},
     {.target = Target::target_roll, .pattern = "target_roll", .role = Role::ik_target, .dim = Dimension::angle,
      .long_name = "IK target roll about its own z axis", .set_pose = set_target_roll},
+    {.target = Target::disks_per_segment, .pattern = "disks{segment?}", .role = Role::disk_layout,
+     .dim = Dimension::dimensionless, .long_name = "disks of segment {segment} incl. its end disk",
+     .long_name_all = "disks per segment incl. its end disk",
+     .domain = {1, 1000, false, false, "a whole number of disks in [1, 1000]", true}, .set_layout = set_disks},
 };
 
 constexpr LoadFamily kLoadFamilies[] = {
@@ -349,7 +371,8 @@ bool has_shape(const ParameterFamily& f, std::string_view name) {
 }  // namespace
 
 bool Domain::contains(double v) const {
-  return std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  return std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi) &&
+         (!integer || v == std::floor(v));
 }
 
 std::span<const ParameterFamily> parameter_families() { return kFamilies; }
@@ -398,6 +421,15 @@ std::string role_misuse(const Parameter& p, StudyKind kind, const std::string& g
   if (kind == StudyKind::fk && role == Role::ik_target) {
     return "'" + given + "' is a target pose parameter of IK studies: expected `kind: ik` at the top of the "
            "study (with an `ik:` section) or an FK parameter such as theta1";
+  }
+  if (kind != StudyKind::disks && role == Role::disk_layout) {
+    return "'" + given + "' sets the disks of the discrete-disk model: expected `kind: disks` at the top of the "
+           "study";
+  }
+  if (kind == StudyKind::disks && (role == Role::design || role == Role::ik_target)) {
+    return "'" + given + "' is a " + (role == Role::design ? "design" : "target pose") + " parameter, which a "
+           "disk study does not sweep: expected an actuation, operating, load or disk-layout parameter "
+           "(theta, delta1, tip_force, tip_force_y, disks, ...)";
   }
   if (kind == StudyKind::ik && role == Role::actuation) {
     std::string targets;
@@ -478,7 +510,10 @@ void list_role(Role role, const RobotSpec& robot, std::vector<std::string>* out)
 std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind) {
   std::vector<std::string> out;
   list_role(kind == StudyKind::ik ? Role::ik_target : Role::actuation, robot, &out);
-  for (Role role : kListedRoles) list_role(role, robot, &out);
+  for (Role role : kListedRoles) {
+    if (kind == StudyKind::disks && role == Role::design) role = Role::disk_layout;
+    list_role(role, robot, &out);
+  }
   return out;
 }
 

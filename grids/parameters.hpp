@@ -73,12 +73,17 @@ enum class Target {
   target_tilt,          ///< angle of the target's z axis from z_w [rad]
   target_tilt_azimuth,  ///< direction of that tilt about z_w, from +x_w towards +y_w [rad]
   target_roll,          ///< rotation of the target about its own z axis [rad]
+  // Disk layout of a disk study (kind: disks).
+  disks_per_segment,    ///< disks per segment incl. its end disk, evenly spaced [-]
 };
 
 /// What a study solves at each grid point.
 enum class StudyKind {
   fk,  ///< forward kinematics: the actuation is given, the shape is solved for (default)
   ik,  ///< inverse kinematics: the target pose is given, the actuation is solved for
+  /// the VCM against the discrete-disk model (core/reference/disk_model.hpp): the
+  /// actuation is given, both models are solved and compared (grids/disk_rows.cpp)
+  disks,
 };
 
 /// One swept parameter, resolved against the robot.
@@ -105,6 +110,7 @@ enum class Role {
   load,       ///< external loads: both kinds
   design,     ///< robot design: a different Robot per value; both kinds
   ik_target,  ///< the target pose: IK studies only
+  disk_layout,  ///< the disks of the disk model: disk studies only
 };
 
 /// The values a family accepts (SI): finite, and lo <= v <= hi (< when open).
@@ -113,6 +119,7 @@ struct Domain {
   double hi = std::numeric_limits<double>::infinity();
   bool lo_open = false, hi_open = false;
   const char* expected = "a finite value";  ///< "expected ..." of the error message
+  bool integer = false;  ///< whole numbers only (a count)
   bool contains(double v) const;
 };
 
@@ -152,6 +159,8 @@ struct ParameterFamily {
   void (*set_condition)(const Robot&, const Parameter&, double v, Conditions*) = nullptr;
   /// IK target pose component.
   void (*set_pose)(double v, TargetPose*) = nullptr;
+  /// Disk layout (disk studies): changes the disks per segment of the point.
+  void (*set_layout)(const Parameter&, double v, std::vector<int>* disks_per_segment) = nullptr;
   /// Names that start like the pattern (its first literal, then its second) but do not
   /// match it get this message instead of "unknown parameter".
   const char* malformed = nullptr;
@@ -201,9 +210,10 @@ Resolved resolve_parameter(const std::string& given, const RobotSpec& robot);
 std::string role_misuse(const Parameter& p, StudyKind kind, const std::string& given);
 
 /// Every parameter name an axis accepts for a robot of `segments` segments, e.g. for
-/// help texts: "theta1", "delta1", "q1_1", ..., "tip_force_x", ... (for kind ik the
-/// target pose parameters target_x .. target_roll replace the actuation). Order: the
-/// role blocks (actuation or IK target, operating, load, design), each family expanded
+/// help texts: "theta", "theta1", "delta1", "q1_1", ..., "tip_force_x", ... (for kind ik
+/// the target pose parameters target_x .. target_roll replace the actuation; for kind
+/// disks the disk layout replaces the design). Order: the role blocks (actuation or IK
+/// target, operating, load, design or disk layout), each family expanded
 /// over its indices and followed by the block's listed aliases; the load block goes load
 /// by load (the fixed loads, then ring by ring), each with every load family.
 std::vector<std::string> parameter_names(const RobotSpec& robot, StudyKind kind = StudyKind::fk);

@@ -13,4 +13,9 @@ namespace vcmap::grid {
 /// base rotation), every trailing dimension, the writer's done mask, and cc_iterations.
 const std::set<std::string>& reserved_output_names();
 
+enum class StudyKind;
+/// The names an axis of a study of `kind` must not take: for fk and ik the set above
+/// (as before disk studies), for disks the disk outputs, the trailing dimensions and done.
+const std::set<std::string>& reserved_output_names(StudyKind kind);
+
 }  // namespace vcmap::grid

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/model/config.hpp"
+#include "grids/disk_study.hpp"
 #include "grids/reserved_names.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"
@@ -417,6 +418,10 @@ void read_ik(const YamlNode& k, Study* s) {
 }
 
 void read_outputs(const YamlNode& o, Study* study) {
+  if (study->kind == StudyKind::disks) {
+    read_disk_outputs(o, study);
+    return;
+  }
   if (study->kind == StudyKind::ik) {
     read_ik_outputs(o, study);
     return;
@@ -537,7 +542,7 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
   for (std::size_t a = 0; a < s.axes.size(); ++a) {
     const GridAxis& ax = s.axes[a];
     const YamlNode& node = axis_nodes[a];
-    if (reserved_output_names().count(ax.name)) {
+    if (reserved_output_names(s.kind).count(ax.name)) {
       node.fail("axis name '" + ax.name + "' is taken by an output variable or dimension; "
                 "rename the axis with name:");
     }
@@ -574,7 +579,9 @@ void check_axes(const Study& s, const YamlNode& axes_node, const std::vector<Yam
                   " sets by magnitude/direction: expected either components or "
                   "magnitude/polar/azimuth for one load");
       }
-      if (is_design(p.target) && p.target == q.target && p.segment >= 0 && q.segment < 0) {
+      const bool per_segment = is_design(p.target) || p.target == Target::theta ||
+                               p.target == Target::disks_per_segment;
+      if (per_segment && p.target == q.target && p.segment >= 0 && q.segment < 0) {
         node.fail("axis " + p.name + " sets one segment's value that " + q.name +
                   " sets for every segment: expected one of the two");
       }
@@ -659,19 +666,30 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
               "axes, outputs");
   }
   root.expect_map();
-  root.check_keys({"kind", "name", "description", "robot", "conditions", "ik", "solver", "axes", "outputs"});
+  root.check_keys({"kind", "name", "description", "robot", "conditions", "ik", "disk_model", "solver", "axes",
+                   "outputs"});
   Study s;
-  if (const auto k = root.find("kind")) s.kind = k->as_choice({"fk", "ik"}) == "ik" ? StudyKind::ik : StudyKind::fk;
-  if (s.kind == StudyKind::fk && root.has("ik")) {
-    root.at("ik").fail("an `ik:` section needs `kind: ik` at the top of the study (this is an FK study)");
+  if (const auto k = root.find("kind")) {
+    const std::string kind = k->as_choice({"fk", "ik", "disks"});
+    s.kind = kind == "ik" ? StudyKind::ik : kind == "disks" ? StudyKind::disks : StudyKind::fk;
   }
+  if (s.kind != StudyKind::ik && root.has("ik")) {
+    root.at("ik").fail("an `ik:` section needs `kind: ik` at the top of the study (this is not an IK study)");
+  }
+  if (s.kind != StudyKind::disks && root.has("disk_model")) {
+    root.at("disk_model").fail("a `disk_model:` section needs `kind: disks` at the top of the study");
+  }
+  if (s.kind == StudyKind::disks) set_disk_defaults(&s);
   s.source = source_name;
   s.config_text = text;
   s.name = root.string_or("name", fs::path(source_name).stem().string());
   s.description = root.string_or("description", "");
 
-  // Robot: a file (relative to the study file), an inline map, or the paper robot.
-  if (const auto r = root.find("robot")) {
+  // Robot: a file (relative to the study file), an inline map, or the paper robot (disk
+  // studies: the Fig. 8 segment).
+  if (s.kind == StudyKind::disks && read_builtin_disk_robot(root, &s)) {
+    // built in
+  } else if (const auto r = root.find("robot")) {
     if (r->is_map()) {
       s.robot = parse_robot_node(*r);
       s.robot_source = "inline (" + r->location() + ")";
@@ -715,6 +733,10 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
                                                       std::vector<double>(n, 0.0));
   }
   if (const auto so = root.find("solver")) read_solver(*so, &s);
+  if (s.kind == StudyKind::disks) {
+    s.disk.disks.assign(s.robot.segments.size(), 10);
+    if (const auto d = root.find("disk_model")) read_disk_model(*d, &s);
+  }
 
   // Axes.
   const YamlNode axes_node = root.at("axes");
@@ -781,6 +803,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
   }
   check_axes(s, axes_node, axis_nodes);
   if (s.kind == StudyKind::ik) check_ik(s, root, axis_nodes);
+  if (s.kind == StudyKind::disks) check_disk_study(s, root, axis_nodes);
 
   // The fixed conditions must be valid for the base robot (e.g. differential rods).
   {

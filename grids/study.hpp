@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "core/model/conditions.hpp"
+#include "core/reference/disk_model.hpp"
 #include "core/solvers/fk.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/model/robot.hpp"
@@ -45,6 +46,15 @@ struct IkStudy {
   /// base_rotation axis fixes them per point.
   std::optional<double> feed, base_rotation;
   IkOptions options;  ///< method, tolerances, iteration budget, max_feed, steps
+};
+
+/// The fixed part of a disk study (kind: disks; section `disk_model:`): the VCM and the
+/// discrete-disk model (core/reference/disk_model.hpp) are solved at every point and
+/// compared (grids/disk_rows.cpp).
+struct DiskStudy {
+  std::vector<int> disks;  ///< disks per segment incl. its end disk (axes disks, disks<i> override)
+  DiskOptions options;     ///< the disk model's solver
+  bool timings = false;    ///< outputs.timings: store the wall-clock solve times (not reproducible)
 };
 
 /// One grid dimension: one parameter, or several zipped ones that vary together.
@@ -113,6 +123,7 @@ struct Study {
   std::vector<GridAxis> axes;  ///< outermost first; the last is the row
   OutputSelection outputs;
   IkStudy ik;               ///< kind == ik: target, fixed feed/base rotation, IK options
+  DiskStudy disk;           ///< kind == disks: disk layout, disk solver, timings
 
   std::size_t row_length() const;   ///< size of the last axis
   std::size_t row_count() const;    ///< product of the other axis sizes (1 if one axis)

@@ -167,6 +167,14 @@ std::string solver_options_yaml(const grid::Study& s) {
        << "  refine: " << (k.refine ? "true" : "false") << "\n"
        << "  orientation_weight: " << format_exact(k.orientation_weight) << "\n";
   }
+  if (s.kind == grid::StudyKind::disks) {  // the disk model's solver (vcmap disks --map may override it)
+    const DiskOptions& d = s.disk.options;
+    os << "disk_model:\n"
+       << "  tolerance: " << format_exact(d.tolerance) << "\n"
+       << "  max_step: " << format_exact(d.max_step) << "\n"
+       << "  max_iterations: " << d.max_iterations << "\n"
+       << "  max_continuation_steps: " << d.max_continuation_steps << "\n";
+  }
   return os.str();
 }
 

@@ -204,7 +204,7 @@ py::dict validate_py(const py::object& study_arg) {
   py::dict d;
   d["name"] = study.name;
   d["source"] = study.source;
-  d["kind"] = study.kind == grid::StudyKind::ik ? "ik" : "fk";
+  d["kind"] = study.kind == grid::StudyKind::ik ? "ik" : study.kind == grid::StudyKind::disks ? "disks" : "fk";
   d["robot"] = study.robot.name;
   d["robot_source"] = study.robot_source;
   d["points"] = study.point_count();
