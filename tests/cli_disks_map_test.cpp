@@ -59,7 +59,7 @@ TEST(CliDisksMap, OldMapSchemaAndBadConfigNameLineAndKey) {
   std::ofstream(cfg) << "robot: fig8\naxes:\n  theta: {values: [10deg]}\n";
   Result r = run("disks --map " + cfg + " -o " + (dir.path() / "x.h5").string());
   EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("old.yaml:3: key axes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("old.yaml:2: key axes"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("add `kind: disks`"), std::string::npos) << r.out;
   const std::string bad = (dir.path() / "bad.yaml").string();
   std::ofstream(bad) << "kind: disks\naxes:\n  - param: tip_force\n    values: [5 mN]\n    direction: [0, 1]\n"

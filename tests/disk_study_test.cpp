@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <tuple>
@@ -32,7 +33,7 @@ const std::string kSmallMap = std::string(VCMAP_SOURCE_DIR) + "/configs/disks/sm
 
 /// A finished disk study file and its variables, read back (C order over the axes).
 struct MapRun {
-  testing::TempDir dir;
+  std::shared_ptr<testing::TempDir> dir = std::make_shared<testing::TempDir>();
   std::filesystem::path file;
   grid::Study study;
   ArrayData get(const std::string& name) const { return read_variable(file, name); }
@@ -46,7 +47,7 @@ struct MapRun {
 MapRun run_map(const grid::Study& study, int threads) {
   MapRun r;
   r.study = study;
-  r.file = r.dir.path() / ("map" + std::to_string(threads) + ".h5");
+  r.file = r.dir->path() / ("map" + std::to_string(threads) + ".h5");
   RunOptions o;
   o.threads = threads;
   const RunReport rep = run_study(study, r.file, o);

@@ -30,7 +30,7 @@ const RobotSpec& three_segment_robot() {
   return r;
 }
 
-constexpr Target kLastTarget = Target::target_roll;
+constexpr Target kLastTarget = Target::disks_per_segment;
 
 TEST(ParameterRegistry, EveryTargetHasOneFamily) {
   std::set<Target> seen;
@@ -58,7 +58,7 @@ TEST(ParameterRegistry, EveryTargetHasOneFamily) {
 /// with the resolved indices, gives the name back.
 TEST(ParameterRegistry, EveryListedNameRoundTrips) {
   for (const RobotSpec* robot : {&paper_robot(), &three_segment_robot()}) {
-    for (StudyKind kind : {StudyKind::fk, StudyKind::ik}) {
+    for (StudyKind kind : {StudyKind::fk, StudyKind::ik, StudyKind::disks}) {
       std::set<Target> families;
       const std::vector<std::string> names = parameter_names(*robot, kind);
       EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size()) << "duplicate names";
@@ -99,11 +99,41 @@ TEST(ParameterRegistry, EveryListedNameRoundTrips) {
       }
       // Every family of the kind's roles is listed.
       for (const ParameterFamily& f : parameter_families()) {
-        const bool takes = kind == StudyKind::ik ? f.role != Role::actuation : f.role != Role::ik_target;
+        const bool takes = kind == StudyKind::ik    ? f.role != Role::actuation && f.role != Role::disk_layout
+                           : kind == StudyKind::fk ? f.role != Role::ik_target && f.role != Role::disk_layout
+                                                   : f.role != Role::ik_target && f.role != Role::design;
         EXPECT_EQ(families.count(f.target) == 1, takes) << f.pattern;
       }
     }
   }
+}
+
+// `theta` and `disks` without a number set every segment; the disk layout takes whole
+// numbers only and only disk studies take it.
+TEST(ParameterRegistry, EverySegmentThetaAndDisks) {
+  const RobotSpec& r = three_segment_robot();
+  const Parameter t = *resolve_parameter("theta", r).parameter;
+  EXPECT_EQ(t.target, Target::theta);
+  EXPECT_EQ(t.segment, -1);
+  EXPECT_EQ(t.long_name, "bending angle of every segment");
+  Conditions c;
+  c.actuation = Actuation::configuration({0.1, 0.2, 0.3}, {0, 0, 0});
+  parameter_family(Target::theta).set_condition(Robot(r), t, 0.5, &c);
+  EXPECT_EQ(c.actuation.theta, (std::vector<double>{0.5, 0.5, 0.5}));
+  const Parameter d2 = *resolve_parameter("disks2", r).parameter;
+  EXPECT_EQ(d2.target, Target::disks_per_segment);
+  std::vector<int> layout = {10, 10, 10};
+  parameter_family(Target::disks_per_segment).set_layout(d2, 4, &layout);
+  EXPECT_EQ(layout, (std::vector<int>{10, 4, 10}));
+  parameter_family(Target::disks_per_segment).set_layout(*resolve_parameter("disks", r).parameter, 3, &layout);
+  EXPECT_EQ(layout, (std::vector<int>{3, 3, 3}));
+  const Domain& dom = parameter_family(Target::disks_per_segment).domain;
+  EXPECT_TRUE(dom.contains(1));
+  EXPECT_FALSE(dom.contains(0));
+  EXPECT_FALSE(dom.contains(2.5));
+  EXPECT_NE(role_misuse(d2, StudyKind::fk, "disks2"), "");
+  EXPECT_EQ(role_misuse(d2, StudyKind::disks, "disks2"), "");
+  EXPECT_NE(role_misuse(*resolve_parameter("length1", r).parameter, StudyKind::disks, "length1"), "");
 }
 
 TEST(ParameterRegistry, IndicesAndLongNames) {
@@ -132,7 +162,7 @@ TEST(ParameterRegistry, IndicesAndLongNames) {
 
 TEST(ParameterRegistry, UnknownMalformedAndMissingIndices) {
   const RobotSpec& r = paper_robot();
-  for (const char* name : {"foo", "theta0", "theta01", "theta", "length", "gravity_x", "tip_force_w", "ring0_force",
+  for (const char* name : {"foo", "theta0", "theta01", "thetas", "disk", "length", "gravity_x", "tip_force_w", "ring0_force",
                            "ring1_forcex", "L0", "q"}) {
     SCOPED_TRACE(name);
     const Resolved res = resolve_parameter(name, r);
