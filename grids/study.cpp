@@ -655,6 +655,21 @@ void check_ik(const Study& s, const YamlNode& root, const std::vector<YamlNode>&
   }
 }
 
+/// `kind:` and the sections only one kind takes; the defaults of disk studies.
+void read_kind(const YamlNode& root, Study* s) {
+  if (const auto k = root.find("kind")) {
+    const std::string kind = k->as_choice({"fk", "ik", "disks"});
+    s->kind = kind == "ik" ? StudyKind::ik : kind == "disks" ? StudyKind::disks : StudyKind::fk;
+  }
+  if (s->kind != StudyKind::ik && root.has("ik")) {
+    root.at("ik").fail("an `ik:` section needs `kind: ik` at the top of the study (this is not an IK study)");
+  }
+  if (s->kind != StudyKind::disks && root.has("disk_model")) {
+    root.at("disk_model").fail("a `disk_model:` section needs `kind: disks` at the top of the study");
+  }
+  if (s->kind == StudyKind::disks) set_disk_defaults(s);
+}
+
 }  // namespace
 
 Study load_study_yaml(const std::string& text, const std::string& source_name,
@@ -669,17 +684,7 @@ Study load_study_yaml(const std::string& text, const std::string& source_name,
   root.check_keys({"kind", "name", "description", "robot", "conditions", "ik", "disk_model", "solver", "axes",
                    "outputs"});
   Study s;
-  if (const auto k = root.find("kind")) {
-    const std::string kind = k->as_choice({"fk", "ik", "disks"});
-    s.kind = kind == "ik" ? StudyKind::ik : kind == "disks" ? StudyKind::disks : StudyKind::fk;
-  }
-  if (s.kind != StudyKind::ik && root.has("ik")) {
-    root.at("ik").fail("an `ik:` section needs `kind: ik` at the top of the study (this is not an IK study)");
-  }
-  if (s.kind != StudyKind::disks && root.has("disk_model")) {
-    root.at("disk_model").fail("a `disk_model:` section needs `kind: disks` at the top of the study");
-  }
-  if (s.kind == StudyKind::disks) set_disk_defaults(&s);
+  read_kind(root, &s);
   s.source = source_name;
   s.config_text = text;
   s.name = root.string_or("name", fs::path(source_name).stem().string());

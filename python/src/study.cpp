@@ -258,7 +258,7 @@ void bind_studies(py::module_& m) {
 
 study: a study YAML path (str or os.PathLike), YAML text, or a dict in the study schema
 (configs/studies/*.yaml; relative robot paths against the current directory).
-Returns a dict: name, source, kind ("fk"/"ik"), robot, robot_source, points (grid
+Returns a dict: name, source, kind ("fk"/"ik"/"disks"), robot, robot_source, points (grid
 points), rows, row_length (points per warm-started row, the last axis), axes ({name:
 size}, outermost first), parameters (per axis parameter: name, axis, size, min, max in
 SI, units, long_name, zipped), variables (the stored datasets), expected_bytes (the
