@@ -1,7 +1,7 @@
-// Checks of grid-axis values shared by the study loader (grids/study.cpp) and the disk-map
-// loader (outputs/disk_map.cpp): an axis is a coordinate of the output file, so its values
-// must be distinct (a repeated value is the same point computed twice and makes selecting
-// by value ambiguous), and a linspace/logspace of several values must span a range.
+// Checks of grid-axis values of the study loader (grids/study.cpp, every kind): an axis
+// is a coordinate of the output file, so its values must be distinct (a repeated value is
+// the same point computed twice and makes selecting by value ambiguous), and a
+// linspace/logspace of several values must span a range.
 #pragma once
 
 #include <algorithm>

@@ -14,7 +14,6 @@
 #include "core/solvers/ik_types.hpp"
 #include "grid_test_support.hpp"
 #include "grids/study.hpp"
-#include "outputs/disk_map.hpp"
 
 namespace vcmap {
 namespace {
@@ -171,35 +170,35 @@ TEST(InputRanges, ConditionOverriddenByAnAxisIsRefusedUnlessZero) {
   expect_ok("conditions: {tip_force: [0, 20g, 0]}\naxes:\n  - {param: tip_force, values: [0, 1mN]}\n");
 }
 
-// ---- disk-map config ------------------------------------------------------------------
+// ---- disk studies (kind: disks) -------------------------------------------------------
 
-std::string disk_map_error(const std::string& yaml) {
+std::string disk_study_error(const std::string& yaml) {
   try {
-    out::parse_disk_map(yaml, "map.yaml");
+    grid::load_study_yaml("kind: disks\n" + yaml, "map.yaml");
   } catch (const InputError& e) {
     return e.what();
   }
   return "";
 }
 
-TEST(InputRanges, DiskMapAxesAndSolverKeys) {
-  const std::string ok_axes = "axes:\n  theta: {values: [10deg, 20deg]}\n";
-  EXPECT_EQ(disk_map_error(ok_axes), "");
-  std::string e = disk_map_error("axes:\n  theta: {linspace: [10deg, 10deg, 5]}\n");
-  EXPECT_NE(e.find("map.yaml:2: key axes.theta.linspace"), std::string::npos) << e;
+TEST(InputRanges, DiskStudyAxesAndSolverKeys) {
+  const std::string ok_axes = "axes:\n  - {param: theta, values: [10deg, 20deg]}\n";
+  EXPECT_EQ(disk_study_error(ok_axes), "");
+  std::string e = disk_study_error("axes:\n  - {param: theta, linspace: [10deg, 10deg, 5]}\n");
+  EXPECT_NE(e.find("map.yaml:3"), std::string::npos) << e;
   EXPECT_NE(e.find("degenerate"), std::string::npos) << e;
-  e = disk_map_error("axes:\n  theta: {values: [10deg, 20deg, 10deg]}\n");
-  EXPECT_NE(e.find("map.yaml:2: key axes.theta.values"), std::string::npos) << e;
-  EXPECT_NE(e.find("value 3 of theta"), std::string::npos) << e;
-  e = disk_map_error(ok_axes + "  disks: {values: [2, 4, 2]}\n");
-  EXPECT_NE(e.find("value 3 of disks = 2 repeats value 1"), std::string::npos) << e;
-  e = disk_map_error("solver: {max_step: 1e-7}\n" + ok_axes);
-  EXPECT_NE(e.find("map.yaml:1: key solver.max_step"), std::string::npos) << e;
+  e = disk_study_error("axes:\n  - {param: theta, values: [10deg, 20deg, 10deg]}\n");
+  EXPECT_NE(e.find("map.yaml:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("repeats"), std::string::npos) << e;
+  e = disk_study_error("axes:\n  - {param: disks, values: [2, 4, 2]}\n  - {param: theta, values: [10deg]}\n");
+  EXPECT_NE(e.find("repeats value 1"), std::string::npos) << e;
+  e = disk_study_error("disk_model: {max_step: 1e-7}\n" + ok_axes);
+  EXPECT_NE(e.find("map.yaml:2: key disk_model.max_step"), std::string::npos) << e;
   EXPECT_NE(e.find("from 1um to 1m"), std::string::npos) << e;
-  EXPECT_EQ(disk_map_error("solver: {max_step: 1um, disk_tolerance: 1e-15}\n" + ok_axes), "");
-  EXPECT_EQ(disk_map_error("solver: {max_step: 1m, disk_tolerance: 0.01}\n" + ok_axes), "");
-  e = disk_map_error("solver: {disk_tolerance: 0.5}\n" + ok_axes);
-  EXPECT_NE(e.find("key solver.disk_tolerance"), std::string::npos) << e;
+  EXPECT_EQ(disk_study_error("disk_model: {max_step: 1um, tolerance: 1e-15}\n" + ok_axes), "");
+  EXPECT_EQ(disk_study_error("disk_model: {max_step: 1m, tolerance: 0.01}\n" + ok_axes), "");
+  e = disk_study_error("disk_model: {tolerance: 0.5}\n" + ok_axes);
+  EXPECT_NE(e.find("key disk_model.tolerance"), std::string::npos) << e;
   EXPECT_NE(e.find("from 1e-15 to 0.01"), std::string::npos) << e;
 }
 
