@@ -29,10 +29,20 @@ struct State {
   Vec2<T> U;  ///< integral of [u_x, u_y] over s [rad]
 
   /// this += d a, for a step length a of scalar type H (double, or dual for the IK's stem).
+  /// `a` by value: a reference could alias the state, and the compiler would then reload
+  /// it after every store (measured: the RK4 step 70 % more instructions).
   template <class H>
-  State& axpy(const H& a, const State& d) {
+  State& axpy(H a, const State& d) {
     p += d.p * a; R += d.R * a; n += d.n * a; m += d.m * a; U += d.U * a;
     return *this;
+  }
+
+  /// this = y + d a, element by element the same rounding as `*this = y; axpy(a, d)`, in
+  /// one pass (the RK4 stage points; a copy then an out-of-line axpy cost 8 % more
+  /// instructions per FK integration).
+  template <class H>
+  void assign_axpy(const State& y, H a, const State& d) {
+    p = y.p + d.p * a; R = y.R + d.R * a; n = y.n + d.n * a; m = y.m + d.m * a; U = y.U + d.U * a;
   }
 };
 
@@ -87,11 +97,14 @@ inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<
                  State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
   const auto f = [&P](const State<T>& s, State<T>* ds) { rhs(P, s, ds); };
   const auto add = [](State<T>* s, const H& a, const State<T>& d) { s->axpy(a, d); };
+  const auto stage = [](State<T>* t, const State<T>& s, const H& a, const State<T>& d) {
+    t->assign_axpy(s, a, d);
+  };
   if (method == Integrator::euler) {
     numerics::euler_step(h, y, k1, f, add);
     return;
   }
-  numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add);
+  numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add, stage);
 }
 
 /// Body-frame r x f summed over the rods of segment `seg` only (0-based), used at its

@@ -34,21 +34,30 @@ inline void rk4_step_with(const H& h, S* y, S* k1, S* k2, S* k3, S* k4, S* tmp, 
 
 /// One RK4 step with the sequential-axpy stage points and combination (see the file
 /// comment). f(const S& y, S* dy) is the right-hand side; axpy(S* y, const H& a,
-/// const S& d) does y += d * a.
-template <class S, class H, class F, class Axpy>
-inline void rk4_step(const H& h, S* y, S* k1, S* k2, S* k3, S* k4, S* tmp, F&& f, Axpy&& axpy) {
+/// const S& d) does y += d * a; stage(S* t, const S& y, const H& a, const S& d) forms the
+/// stage point t = y + d * a with the same rounding as `*t = y; axpy(t, a, d)` (a fused
+/// pass is cheaper than the copy and the add).
+template <class S, class H, class F, class Axpy, class Stage>
+inline void rk4_step(const H& h, S* y, S* k1, S* k2, S* k3, S* k4, S* tmp, F&& f, Axpy&& axpy,
+                     Stage&& stage) {
   rk4_step_with(
       h, y, k1, k2, k3, k4, tmp, [&f](const S& s, S* k, int) { f(s, k); },
-      [&axpy](S* t, const S& s, const H& a, const S& k, int) {
-        *t = s;
-        axpy(t, a, k);
-      },
+      [&stage](S* t, const S& s, const H& a, const S& k, int) { stage(t, s, a, k); },
       [&axpy](S* s, const H& hh, const S& a, const S& b, const S& c, const S& d) {
         axpy(s, hh / 6.0, a);
         axpy(s, hh / 3.0, b);
         axpy(s, hh / 3.0, c);
         axpy(s, hh / 6.0, d);
       });
+}
+
+/// The same, forming the stage points as a copy and an axpy.
+template <class S, class H, class F, class Axpy>
+inline void rk4_step(const H& h, S* y, S* k1, S* k2, S* k3, S* k4, S* tmp, F&& f, Axpy&& axpy) {
+  rk4_step(h, y, k1, k2, k3, k4, tmp, f, axpy, [&axpy](S* t, const S& s, const H& a, const S& k) {
+    *t = s;
+    axpy(t, a, k);
+  });
 }
 
 /// One explicit Euler step y += f(y) * h (k receives f(y)).
