@@ -32,7 +32,7 @@ struct State {
   /// `a` by value: a reference could alias the state, and the compiler would then reload
   /// it after every store (measured: the RK4 step 70 % more instructions).
   template <class H>
-  State& axpy(H a, const State& d) {
+  [[gnu::always_inline]] State& axpy(H a, const State& d) {
     p += d.p * a; R += d.R * a; n += d.n * a; m += d.m * a; U += d.U * a;
     return *this;
   }
@@ -41,7 +41,7 @@ struct State {
   /// one pass (the RK4 stage points; a copy then an out-of-line axpy cost 8 % more
   /// instructions per FK integration).
   template <class H>
-  void assign_axpy(const State& y, H a, const State& d) {
+  [[gnu::always_inline]] void assign_axpy(const State& y, H a, const State& d) {
     p = y.p + d.p * a; R = y.R + d.R * a; n = y.n + d.n * a; m = y.m + d.m * a; U = y.U + d.U * a;
   }
 };
@@ -59,7 +59,8 @@ struct RegionParams {
 
 /// Body-frame shear strain and curvature of the central axis (eq. 21-22, 31).
 template <class T>
-inline void strains(const RegionParams<T>& P, const State<T>& y, Vec3<T>* v, Vec3<T>* u) {
+[[gnu::always_inline]] inline void strains(const RegionParams<T>& P, const State<T>& y, Vec3<T>* v,
+                                           Vec3<T>* u) {
   const Vec3<T> nb = y.R.transpose() * y.n;
   const Vec3<T> mb = y.R.transpose() * y.m;
   *v = Vec3<T>(nb.x() / P.shear, nb.y() / P.shear, T(1.0));
@@ -68,7 +69,7 @@ inline void strains(const RegionParams<T>& P, const State<T>& y, Vec3<T>* v, Vec
 
 /// Body-frame sum over the present rods of r_kj x f_kj (eq. 20 with f = K_E vt).
 template <class T>
-inline Vec3<T> rod_moment_body(const RegionParams<T>& P, const Vec3<T>& v) {
+[[gnu::always_inline]] inline Vec3<T> rod_moment_body(const RegionParams<T>& P, const Vec3<T>& v) {
   return Vec3<T>(P.b_xy.x(), P.b_xy.y(), P.g_rsum.x() * v.y() - P.g_rsum.y() * v.x());
 }
 
