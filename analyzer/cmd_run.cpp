@@ -47,25 +47,34 @@ extern "C" void on_stop_signal(int sig) {
   g_stop.store(true);
 }
 
-/// Installs the SIGINT/SIGTERM handlers for the lifetime of the object.
+/// Installs the SIGINT/SIGTERM handlers for the lifetime of the object (the whole command:
+/// layout, resume copy, compute, finalise, sidecar). A signal ignored when the command
+/// started (SIGINT of a background job of a non-interactive shell, nohup) stays ignored.
 class SignalGuard {
  public:
   SignalGuard() {
     g_stop = false;
     g_signal = 0;
-    struct sigaction sa {};
-    sa.sa_handler = on_stop_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
+    install(SIGINT, &old_int_, &int_);
+    install(SIGTERM, &old_term_, &term_);
   }
   ~SignalGuard() {
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
+    if (int_) sigaction(SIGINT, &old_int_, nullptr);
+    if (term_) sigaction(SIGTERM, &old_term_, nullptr);
   }
 
  private:
+  static void install(int sig, struct sigaction* old, bool* installed) {
+    sigaction(sig, nullptr, old);
+    if (old->sa_handler == SIG_IGN) return;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(sig, &sa, nullptr);
+    *installed = true;
+  }
   struct sigaction old_int_ {}, old_term_ {};
+  bool int_ = false, term_ = false;
 };
 
 std::string duration_text(double s) {
@@ -144,6 +153,7 @@ struct RunFlags {
   double flush_interval = 5.0;
   double progress_interval = 5.0;
   int deflate = 4;
+  bool no_space_check = false;
   std::string distribution = "dynamic";  ///< MPI build only
 };
 
@@ -192,6 +202,31 @@ class CliObserver : public out::RunObserver {
   ProgressPrinter printer_;
 };
 
+/// The message of a run a signal stopped, by the phase it stopped.
+void report_interrupted(const out::RunReport& r, int sig, const char* rate, const std::string& resume_cmd) {
+  const char* name = sig == SIGTERM ? "SIGTERM" : "SIGINT";
+  const std::string partial = r.partial.string();
+  switch (r.stopped_in) {
+    case out::RunPhase::layout:
+      std::cerr << "interrupted by " << name << " while laying out the file: no rows computed\n";
+      break;
+    case out::RunPhase::resume_copy:
+      std::cerr << "interrupted by " << name << " while copying the finished rows for the resume: " << partial
+                << " is unchanged (" << r.rows_done << " of " << r.row_count << " rows)\n";
+      break;
+    case out::RunPhase::compute:
+      std::cerr << "interrupted by " << name << ": " << r.rows_this_run << " of " << r.rows_planned
+                << " rows written this run (" << r.rows_done << " of " << r.row_count << " in total), " << rate
+                << "; failures: " << r.failures << "\n";
+      break;
+    default:
+      std::cerr << "interrupted by " << name << " after the last row, before finalising: all " << r.rows_done
+                << " rows are written\n";
+  }
+  std::cerr << "partial results kept in " << partial << "\n"
+            << "resume with: " << resume_cmd << "\n";
+}
+
 /// Prints the end of a run and returns the exit code.
 int report_run(const out::RunReport& r, const RunFlags& f, const std::string& resume_cmd) {
   if (r.outcome == out::RunReport::Outcome::failed_elsewhere) return kExitInputError;
@@ -211,14 +246,12 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
     }
   }
   if (r.outcome == out::RunReport::Outcome::interrupted) {
-    std::cerr << "interrupted by " << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << ": " << r.rows_this_run << " of "
-              << r.rows_planned << " rows written this run (" << r.rows_done << " of " << r.row_count
-              << " in total), " << rate << "; failures: " << r.failures << "\n"
-              << "partial results kept in " << r.partial.string() << "\n"
-              << "resume with: " << resume_cmd
-              << (mpi ? " (under mpirun with any number of ranks, or without)" : "") << "\n";
+    report_interrupted(r, sig, rate, resume_cmd + (mpi ? " (under mpirun with any number of ranks, or without)" : ""));
     return 128 + sig;
   }
+  if (r.stop_ignored)
+    std::cerr << "note: " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
+              << " came after the last row, while finalising; the file was completed\n";
   if (!f.quiet) {
     std::cerr << "done: " << r.points_this_run << " points";
     if (r.resumed) std::cerr << " (resumed)";
@@ -264,6 +297,7 @@ int run_study(const RunFlags& f, const std::string& command_line) {
   o.command_line = command_line;
   o.distribution = f.distribution;
   o.stop = &g_stop;
+  o.check_free_space = !f.no_space_check;
   CliObserver observer(f.quiet, f.progress_interval);
   out::RunReport report;
   try {
@@ -273,11 +307,20 @@ int run_study(const RunFlags& f, const std::string& command_line) {
     throw InputError("the study changed since the interrupted run; refusing to resume (" +
                      std::string(e.what()) +
                      "); write the changed study to another file (-o), or pass --force to start over");
+  } catch (const out::WriteError& e) {
+    std::cerr << "vcmap: error: " << e.what() << "\n";
+    if (fs::exists(out::partial_path_for(output)))
+      std::cerr << "once there is room, resume with: " << resume_cmd << "\n";
+    else if (std::string(e.what()).rfind("not enough free space", 0) == 0)
+      std::cerr << "free space, write elsewhere (-o), or pass --no-space-check if compression will make it fit\n";
+    return kExitWriteError;
+  } catch (const out::FileBusy& e) {
+    throw InputError(e.what());  // no hint: resuming or forcing would be refused alike
   } catch (const out::OutputError& e) {
     std::string hint;
-    if (!f.resume && fs::exists(out::partial_path_for(output))) {
+    if (!f.resume && fs::exists(out::partial_path_for(output)) && !fs::is_directory(output)) {
       hint = "; to continue the interrupted run: " + resume_cmd + "; to start over: --force";
-    } else if (!f.resume && fs::exists(output)) {
+    } else if (!f.resume && fs::exists(output) && !fs::is_directory(output)) {
       hint = "; pass --force to overwrite it, or choose another -o";
     }
     throw InputError(std::string(e.what()) + hint);
@@ -310,6 +353,8 @@ Runner register_run(CLI::App& app) {
                   "Deflate level of the datasets, 0 (shuffle only, fastest) to 9 (default 4); "
                   "the data read back is the same")
       ->check(CLI::Range(0, 9));
+  sub->add_flag("--no-space-check", f->no_space_check,
+                "Start even if the free space is below the study's uncompressed size estimate");
   sub->add_option("--progress-interval", f->progress_interval,
                   "Seconds between progress lines when stderr is not a terminal (default 5)")
       ->check(CLI::Range(0.0, 3600.0));

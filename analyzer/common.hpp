@@ -19,6 +19,7 @@ namespace vcmap::cli {
 inline constexpr int kExitOk = 0;           ///< converged / success
 inline constexpr int kExitNotConverged = 1; ///< the solve ended without convergence
 inline constexpr int kExitInputError = 2;   ///< bad flags, config or file
+inline constexpr int kExitWriteError = 3;   ///< run: writing failed or too little room (the .partial resumes)
 
 /// Raw text of the flags; parsed with the unit parser after CLI11 has run, so that
 /// errors name the flag and accept unit suffixes (60deg, 40mm, 392mN, 20g).

@@ -42,7 +42,7 @@ FileLock::FileLock(const std::filesystem::path& file) {
   if (err == 0) return;
   if (err < 0) throw grid::OutputError("cannot open '" + file.string() + "': " + std::strerror(-err));
   if (err == EAGAIN || err == EACCES)
-    throw grid::OutputError("'" + file.string() + "' is being written by another process; wait for it or stop it");
+    throw FileBusy("'" + file.string() + "' is being written by another process; wait for it to end or stop it");
   throw grid::OutputError("cannot lock '" + file.string() + "': " + std::strerror(err));
 }
 
@@ -50,6 +50,13 @@ std::optional<FileLock> FileLock::try_lock(const std::filesystem::path& file) {
   FileLock lock;
   if (lock_file(file, &lock.fd_) != 0) return std::nullopt;
   return lock;
+}
+
+bool FileLock::held_elsewhere(const std::filesystem::path& file) {
+  int fd = -1;
+  const int err = lock_file(file, &fd);
+  if (fd >= 0) ::close(fd);
+  return err == EAGAIN || err == EACCES;
 }
 
 FileLock::FileLock(FileLock&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}

@@ -5,7 +5,15 @@
 #include <filesystem>
 #include <optional>
 
+#include "grids/schema.hpp"
+
 namespace vcmap::out {
+
+/// Another process holds the lock of the file (it is writing it).
+class FileBusy : public grid::OutputError {
+ public:
+  using grid::OutputError::OutputError;
+};
 
 /// An exclusive open-file-description lock (fcntl F_OFD_SETLK) held while the object
 /// lives. HDF5's own flock()-based locking is turned off for the writers so that readers
@@ -14,11 +22,13 @@ namespace vcmap::out {
 class FileLock {
  public:
   FileLock() = default;
-  /// Locks `file`; throws OutputError if another process holds it ("is being written by
-  /// another process") or the file cannot be opened.
+  /// Locks `file`; throws FileBusy if another process holds it ("is being written by
+  /// another process"), OutputError if the file cannot be opened.
   explicit FileLock(const std::filesystem::path& file);
   /// Locks `file` if that is possible; nullopt (no error) otherwise.
   static std::optional<FileLock> try_lock(const std::filesystem::path& file);
+  /// True if another process holds the lock of `file` (false if it is free or absent).
+  static bool held_elsewhere(const std::filesystem::path& file);
   FileLock(const FileLock&) = delete;
   FileLock& operator=(const FileLock&) = delete;
   FileLock(FileLock&& o) noexcept;

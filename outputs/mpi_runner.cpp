@@ -363,9 +363,10 @@ RunReport run_study_mpi(const grid::Study& study, const grid::Engine& engine, St
   if (job.rank != 0) return rep;
   rep.failures = grid::describe_failures(study.kind, rep.status_counts);
   if (stopped) return rep;
+  // The sidecar first, from the closed .partial: a final file never exists without it.
+  rep.xmf = write_sidecar(engine, f.partial);
   finalize_study_file(f.partial, output, {{"end_time", iso_time_now()}, {"wall_time_seconds", c.wall}},
                       rep.rows_done, study.row_count(), options.force);
-  rep.xmf = write_sidecar(engine, output);
   return rep;
 }
 

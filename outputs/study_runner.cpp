@@ -16,6 +16,8 @@
 #include "vcmap/version.hpp"
 #include "core/model/config.hpp"
 #include "core/model/units.hpp"
+#include "grids/output_catalogue.hpp"
+#include "outputs/write_fault.hpp"
 #include "outputs/xdmf.hpp"
 
 namespace vcmap::out {
@@ -42,19 +44,113 @@ int resolved_threads(int threads) {
   return threads > 0 ? threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
+bool stop_requested(const RunOptions& o) { return o.stop && o.stop->load(); }
+
+/// The fields of a report known before any row is computed.
+RunReport first_report(const fs::path& output, const RunOptions& options, int threads, std::size_t row_count) {
+  RunReport rep;
+  rep.output = output;
+  rep.partial = partial_path_for(output);
+  rep.resumed = options.resume;
+  rep.row_count = row_count;
+  rep.threads = threads;
+  rep.backend = options.backend;
+  return rep;
+}
+
+/// Checks the room a run needs (RunOptions::check_free_space); returns the rows the
+/// .partial holds already (resume), 0 otherwise.
+std::size_t check_serial_room(const grid::Study& study, const StudySchema& schema, const fs::path& output,
+                              const RunOptions& options) {
+  std::size_t rows_left = study.row_count(), held = 0;
+  std::uintmax_t copy = 0;
+  if (options.resume) {
+    const fs::path partial = partial_path_for(output);
+    try {
+      const StudyState st = read_state(partial);
+      held = st.rows_done;
+      rows_left -= std::min(rows_left, held);
+      copy = fs::file_size(partial);
+    } catch (const std::exception&) {
+      return 0;  // open_for_resume says what is wrong with it
+    }
+  }
+  if (options.check_free_space) detail::check_room(study, schema, output, rows_left, copy);
+  return held;
+}
+
+/// Lays out the .partial or resumes it; nullopt when a stop request ended the resume copy
+/// (`rep` then says so; the .partial is unchanged).
+std::optional<StudyWriter> open_writer(const StudySchema& schema, const fs::path& output, const RunOptions& options,
+                                       RunObserver& obs, std::size_t held, RunReport* rep) {
+  WriterOptions wo = detail::writer_options(options);
+  wo.stop = options.stop;
+  obs.phase(options.resume ? RunPhase::resume_copy : RunPhase::layout);
+  if (!options.resume) return StudyWriter::create(output, schema, wo);
+  try {
+    return StudyWriter::open_for_resume(output, schema, wo);
+  } catch (const Interrupted&) {
+    rep->outcome = RunReport::Outcome::interrupted;
+    rep->stopped_in = RunPhase::resume_copy;
+    rep->rows_done = held;
+    return std::nullopt;
+  }
+}
+
+/// The compute phase: the engine's workers compute and encode rows, this thread writes them.
+grid::RunSummary compute_rows(const grid::Engine& engine, StudyWriter& writer, const std::vector<std::size_t>& rows,
+                              const RunOptions& options, RunObserver& obs, int threads, double* write_seconds) {
+  grid::EngineOptions eo;
+  eo.backend = options.backend;
+  eo.threads = threads;
+  // Workers compress their rows (shuffle + deflate + Fletcher32, exactly as HDF5's
+  // filters would); the calling thread only writes the finished chunks.
+  const StudySchema& wschema = writer.schema();
+  const WriterOptions& wopts = writer.options();
+  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
+    thread_local std::vector<ConstBuffer> views;
+    r.views(&views);
+    StudyWriter::encode_row(wschema, wopts, std::span<const ConstBuffer>(views), &r.encoded, &r.encode_scratch);
+  };
+  return engine.run(
+      rows, eo,
+      [&](const grid::RowResult& r) {
+        const auto w0 = std::chrono::steady_clock::now();
+        writer.write_encoded_row(r.row, r.encoded);
+        *write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+      },
+      [&](const grid::Progress& p) { obs.progress(p); }, options.stop);
+}
+
+/// What a resume found wrong in the .partial, for RunStart::note; empty if nothing.
+std::string resume_note(const ResumeReport& r) {
+  std::string note;
+  if (r.mask_damaged)
+    note = "resume: the done mask of the .partial is damaged; rows were taken as finished where every "
+           "variable holds them and their checksums are right";
+  if (r.rows_damaged)
+    note += std::string(note.empty() ? "" : "\n") + "resume: " + std::to_string(r.rows_damaged) + " of the " +
+            std::to_string(r.rows_marked) +
+            " finished rows of the .partial are missing or fail their checksum (damaged); they are recomputed";
+  return note;
+}
+
 /// The serial strategy: this process computes every row and writes it.
 RunReport run_serial(const grid::Study& study, const grid::Engine& engine, const StudySchema& schema,
                      const fs::path& output, const RunOptions& options, RunObserver& obs, int threads) {
-  const WriterOptions wo = detail::writer_options(options);
-  std::optional<StudyWriter> writer;
-  std::vector<std::size_t> rows;
-  if (options.resume) {
-    writer.emplace(StudyWriter::open_for_resume(output, schema, wo));
-    rows = writer->missing_rows();
-  } else {
-    writer.emplace(StudyWriter::create(output, schema, wo));
-    rows.resize(study.row_count());
-    std::iota(rows.begin(), rows.end(), std::size_t{0});
+  RunReport rep = first_report(output, options, threads, study.row_count());
+  const std::size_t held = check_serial_room(study, schema, output, options);
+  std::optional<StudyWriter> writer = open_writer(schema, output, options, obs, held, &rep);
+  if (!writer) return rep;
+  rep.resume = writer->resume_report();
+  const std::vector<std::size_t> rows = writer->missing_rows();
+  rep.rows_planned = rows.size();
+  if (stop_requested(options)) {  // during the layout or the copy: the .partial is complete as it stands
+    writer->close();
+    rep.outcome = RunReport::Outcome::interrupted;
+    rep.stopped_in = options.resume ? RunPhase::resume_copy : RunPhase::layout;
+    rep.rows_done = writer->rows_done();
+    return rep;
   }
 
   RunStart start;
@@ -64,63 +160,54 @@ RunReport run_serial(const grid::Study& study, const grid::Engine& engine, const
   start.resume = options.resume;
   start.threads = threads;
   start.backend = options.backend;
+  start.note = resume_note(rep.resume);
   obs.started(start);
-
-  grid::EngineOptions eo;
-  eo.backend = options.backend;
-  eo.threads = threads;
-  // Workers compress their rows (shuffle + deflate, exactly as HDF5's filters would);
-  // the calling thread only writes the finished chunks.
-  const StudySchema& wschema = writer->schema();
-  const WriterOptions& wopts = writer->options();
-  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
-    thread_local std::vector<ConstBuffer> views;
-    r.views(&views);
-    StudyWriter::encode_row(wschema, wopts, std::span<const ConstBuffer>(views), &r.encoded, &r.encode_scratch);
-  };
+  obs.phase(RunPhase::compute);
   double write_seconds = 0;  // time the calling thread spends in the writer (I/O only)
-  const grid::RunSummary sum = engine.run(
-      rows, eo,
-      [&](const grid::RowResult& r) {
-        const auto w0 = std::chrono::steady_clock::now();
-        writer->write_encoded_row(r.row, r.encoded);
-        write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-      },
-      [&](const grid::Progress& p) { obs.progress(p); }, options.stop);
+  const grid::RunSummary sum = compute_rows(engine, *writer, rows, options, obs, threads, &write_seconds);
   obs.computed();
 
-  RunReport rep;
-  rep.output = output;
-  rep.partial = writer->partial_path();
-  rep.resumed = options.resume;
-  rep.rows_planned = rows.size();
   rep.rows_this_run = sum.rows_done;
-  rep.row_count = writer->row_count();
   rep.points_this_run = sum.points_done;
   rep.status_counts = sum.status_counts;
   rep.failures = grid::describe_failures(study.kind, sum.status_counts);
   rep.wall_seconds = sum.wall_seconds;
   rep.write_seconds = write_seconds;
-  rep.threads = threads;
-  rep.backend = options.backend;
-  if (sum.interrupted) {
+  rep.rows_done = writer->rows_done();
+  if (sum.interrupted || stop_requested(options)) {
     writer->close();
     rep.outcome = RunReport::Outcome::interrupted;
-    rep.rows_done = writer->rows_done();
+    rep.stopped_in = sum.interrupted ? RunPhase::compute : RunPhase::finalise;
     return rep;
   }
+  // From here on the stop request is not heeded: finalising is a few file operations,
+  // and what it leaves is then a final file with its sidecar, never one without.
+  obs.phase(RunPhase::finalise);
   const Attributes end = {
       {"end_time", iso_time_now()},
       {"wall_time_seconds", sum.wall_seconds},
       {"write_time_seconds", write_seconds},
   };
-  rep.rows_done = writer->rows_done();
-  rep.output = writer->finalize(end);
-  rep.xmf = detail::write_sidecar(engine, rep.output);
+  rep.output = writer->finalize(end, false, [&](const fs::path& partial) {
+    obs.phase(RunPhase::sidecar);
+    rep.xmf = detail::write_sidecar(engine, partial);
+  });
+  rep.stop_ignored = stop_requested(options);
   return rep;
 }
 
 }  // namespace
+
+const char* to_string(RunPhase p) {
+  switch (p) {
+    case RunPhase::layout: return "layout";
+    case RunPhase::resume_copy: return "resume copy";
+    case RunPhase::compute: return "compute";
+    case RunPhase::finalise: return "finalise";
+    case RunPhase::sidecar: return "sidecar";
+  }
+  return "?";
+}
 
 std::string iso_time_now() {
   const std::time_t t = std::time(nullptr);
@@ -239,11 +326,27 @@ WriterOptions writer_options(const RunOptions& o) {
   return wo;
 }
 
-fs::path write_sidecar(const grid::Engine& engine, const fs::path& final_path) {
+fs::path write_sidecar(const grid::Engine& engine, const fs::path& h5_path) {
   if (engine.layout().index("shape") < 0) return {};
   XdmfOptions xo;
   xo.cell_variables = xdmf_cell_variables();
-  return write_xdmf(final_path, xo).xmf;
+  return write_xdmf(h5_path, xo).xmf;  // names the final file, also when written from the .partial
+}
+
+void check_room(const grid::Study& study, const StudySchema& layout, const fs::path& output, std::size_t rows,
+                std::uintmax_t copy_bytes) {
+  const std::size_t total = study.row_count();
+  const std::uintmax_t estimate = grid::expected_output_bytes(study, layout);
+  const std::uintmax_t rows_bytes =
+      total ? static_cast<std::uintmax_t>(static_cast<long double>(estimate) * rows / total) : 0;
+  const std::uintmax_t need = rows_bytes + copy_bytes;
+  const auto free = fault::free_bytes(output.parent_path());
+  if (!free || *free >= need) return;
+  std::string what = fault::bytes_text(rows_bytes) + " for " + std::to_string(rows) + " rows (uncompressed estimate)";
+  if (copy_bytes) what += " + " + fault::bytes_text(copy_bytes) + " for the copy of the .partial a resume makes";
+  const fs::path dir = output.parent_path().empty() ? fs::path(".") : output.parent_path();
+  throw WriteError("not enough free space for '" + output.string() + "': it needs up to " + what + ", only " +
+                   fault::bytes_text(*free) + " are free in '" + dir.string() + "'");
 }
 
 }  // namespace detail

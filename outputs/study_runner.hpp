@@ -17,8 +17,10 @@
 // The runner never prints and never exits: what a caller shows goes through the
 // RunObserver; a stop request (options.stop, e.g. set by a signal handler) ends the run
 // cleanly with the rows in flight written and the .partial kept (RunReport::interrupted).
-// Errors are exceptions: ResumeMismatch (the study changed), OutputError (a refused
-// overwrite, a .partial in the way, a locked file, ...), H5Error, InputError.
+// Errors are exceptions: ResumeMismatch (the study changed), WriteError (a write failed,
+// or there is too little room to start; the .partial keeps every flushed row), FileBusy
+// (another process writes the file), OutputError (a refused overwrite, a .partial in the
+// way, ...), H5Error, InputError.
 #pragma once
 
 #include <array>
@@ -54,9 +56,26 @@ struct RunOptions {
   /// MPI: "dynamic" (a shared row counter) or "static" (blocks).
   std::string distribution = "dynamic";
   /// Set (by a signal handler, another thread, ...) to stop: no new row is started. The
-  /// MPI strategy also sets it when another rank asked to stop.
+  /// MPI strategy also sets it when another rank asked to stop. Serial: heeded in every
+  /// phase (RunPhase); once finalising has begun it runs to its end (a few file
+  /// operations), so that the result is either a final file with its sidecar or the
+  /// .partial, never a final file without its sidecar.
   std::atomic<bool>* stop = nullptr;
+  /// Serial: refuse to start (WriteError) when the file system has less free space than
+  /// the study's uncompressed size estimate (grid::expected_output_bytes) for the rows
+  /// still to compute, plus, for a resume, a copy of the .partial.
+  bool check_free_space = true;
 };
+
+/// The phases of a serial run, in order (RunObserver::phase, RunReport::stopped_in).
+enum class RunPhase {
+  layout,       ///< creating the .partial and its datasets
+  resume_copy,  ///< resume: copying the finished rows of the .partial into a fresh layout
+  compute,      ///< computing and writing rows
+  finalise,     ///< end attributes, checks, closing
+  sidecar,      ///< the XDMF sidecar, then the rename to the final name
+};
+const char* to_string(RunPhase p);
 
 /// What a run is about to do (RunObserver::started).
 struct RunStart {
@@ -81,6 +100,8 @@ class RunObserver {
  public:
   virtual ~RunObserver() = default;
   virtual void started(const RunStart&) {}
+  /// Serial: a phase begins (on the calling thread).
+  virtual void phase(RunPhase) {}
   /// After each row and about every 200 ms (serial); after each write round (MPI, where
   /// Progress::status_known is false).
   virtual void progress(const grid::Progress&) {}
@@ -97,6 +118,11 @@ struct RunReport {
     failed_elsewhere,  ///< MPI, ranks other than 0: rank 0 threw the error
   };
   Outcome outcome = Outcome::completed;
+  /// interrupted: the phase the stop request ended (compute unless it came earlier).
+  RunPhase stopped_in = RunPhase::compute;
+  /// completed although a stop was requested (it came once finalising had begun).
+  bool stop_ignored = false;
+  ResumeReport resume;  ///< resume: what the .partial held (damaged rows are recomputed)
   bool primary = true;  ///< MPI: rank 0 (the other ranks' reports hold only the outcome)
   std::filesystem::path output;   ///< the final file
   std::filesystem::path partial;  ///< the .partial
@@ -151,8 +177,13 @@ RunReport run_study_mpi(const grid::Study& study, const grid::Engine& engine, St
                         const std::filesystem::path& output, const RunOptions& options, RunObserver& observer);
 /// The serial writer's options for `options`.
 WriterOptions writer_options(const RunOptions& options);
-/// Final step of both strategies: the XDMF sidecar of a finished file, if it has shapes.
-std::filesystem::path write_sidecar(const grid::Engine& engine, const std::filesystem::path& final_path);
+/// Final step of both strategies: the XDMF sidecar of a finished study file (written from
+/// the closed .partial just before its rename, or from the final file), if it has shapes.
+std::filesystem::path write_sidecar(const grid::Engine& engine, const std::filesystem::path& h5_path);
+/// Serial and MPI: throws WriteError unless the file system of `output` has room for the
+/// `rows` of `study` still to compute (uncompressed estimate) plus `copy_bytes`.
+void check_room(const grid::Study& study, const StudySchema& layout, const std::filesystem::path& output,
+                std::size_t rows, std::uintmax_t copy_bytes);
 }  // namespace detail
 
 }  // namespace vcmap::out

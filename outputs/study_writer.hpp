@@ -10,7 +10,14 @@
 //
 // Files are written to `path + ".partial"`; finalize() renames to `path`. A run killed at
 // any point leaves a .partial that is readable as of its last flush and that
-// open_for_resume() continues.
+// open_for_resume() continues. Every chunk carries a Fletcher32 checksum, so that a
+// damaged row is found (and recomputed by a resume) rather than copied.
+//
+// Write errors: a failed write (full disk, file-size limit, I/O error) throws WriteError
+// and detaches the file from the disk, so that nothing after the failure reaches it: the
+// .partial stays as its last flush left it (what a kill -9 at that moment leaves) and
+// resumes once there is room. Before each flush the writer reserves room for it, so that
+// a full disk stops the run between flushes, never inside one.
 //
 // Threads: a StudyWriter is meant to be driven by one thread (the engine's writer thread,
 // fed through a queue). Every call takes h5::lock(), so calls from several threads are
@@ -18,10 +25,12 @@
 // (read_info, read_variable, ...) at the same time.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <span>
 #include <stdexcept>
@@ -30,6 +39,7 @@
 #include <vector>
 
 #include "grids/schema.hpp"
+#include "outputs/file_lock.hpp"
 #include "outputs/h5.hpp"
 
 namespace vcmap::out {
@@ -56,6 +66,32 @@ class ResumeMismatch : public OutputError {
   using OutputError::OutputError;
 };
 
+/// Writing failed (a full disk, a file-size limit, an I/O error) or would fail (too
+/// little free space to start). The .partial, if any, holds every row flushed before the
+/// failure and resumes once there is room; what() names the cause and the room needed.
+class WriteError : public OutputError {
+ public:
+  using OutputError::OutputError;
+};
+
+/// A stop request (WriterOptions::stop) ended open_for_resume() while it copied the
+/// finished rows: the .partial is unchanged and nothing else was left behind.
+class Interrupted : public OutputError {
+ public:
+  using OutputError::OutputError;
+};
+
+/// What open_for_resume() found in the .partial.
+struct ResumeReport {
+  std::size_t rows_marked = 0;   ///< rows the done mask marks written
+  std::size_t rows_kept = 0;     ///< of those, copied (present and their checksums right)
+  /// Rows marked written whose data is missing or fails its checksum: recomputed.
+  std::size_t rows_damaged = 0;
+  /// The done mask itself could not be read (damaged): rows were taken as written when
+  /// every variable's chunk of them is stored and passes its checksum.
+  bool mask_damaged = false;
+};
+
 /// How a StudyWriter compresses, flushes and treats existing files.
 struct WriterOptions {
   int deflate_level = 4;  ///< 0..9; 0 disables deflate
@@ -68,6 +104,9 @@ struct WriterOptions {
   /// open_for_resume(): global attributes that must be equal in the stored file and in the
   /// schema given (when the schema has them), else ResumeMismatch.
   std::vector<std::string> resume_must_match{"config_yaml"};
+  /// open_for_resume(): checked between rows of the copy; when set, the copy is abandoned
+  /// (its file removed, the .partial unchanged) and Interrupted is thrown.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 /// Streams rows of a study into `<path>.partial`; see the file comment.
@@ -87,9 +126,12 @@ class StudyWriter {
   /// The rows marked done are copied, one row at a time, into a freshly laid-out file that
   /// then replaces the .partial: a killed HDF5 writer may have left chunk-index entries
   /// pointing past the last flush, which writing into the old file in place would
-  /// overwrite. A done row that cannot be read back is treated as not done (recomputed).
+  /// overwrite. A done row whose chunks are missing, cannot be read back or fail their
+  /// Fletcher32 checksum is treated as not done (recomputed); resume_report() counts them.
   /// The stored global attributes are kept (stored_attributes()); `resume_count` is
-  /// incremented.
+  /// incremented. The copy needs room for a second copy of the finished rows (the caller
+  /// checks it: study_runner). On any error, or Interrupted by options.stop, the copy's
+  /// file is removed and the .partial is left unchanged.
   static StudyWriter open_for_resume(const std::filesystem::path& path, const StudySchema& expected,
                                      const WriterOptions& options = {});
 
@@ -109,6 +151,8 @@ class StudyWriter {
   std::vector<std::size_t> missing_rows() const;
   /// Global attributes as stored in the file (for resume: the original run's).
   Attributes stored_attributes() const;
+  /// What open_for_resume() found (all zero for a writer made by create()).
+  const ResumeReport& resume_report() const;
 
   /// Writes row `row` (< row_count()): one buffer per schema variable, in schema order, of
   /// row_length() * values_per_point() elements of the variable's type. Marks the row done
@@ -140,10 +184,15 @@ class StudyWriter {
   /// Flushes and closes, keeping the .partial (interrupted run). Idempotent.
   void close();
 
-  /// Writes `end_attributes` (e.g. end_time), `rows_done`, `complete`, flushes, closes and
-  /// renames the .partial to final_path(), which it returns. Throws OutputError if rows
-  /// are missing and !allow_incomplete, or if final_path() appeared meanwhile and !force.
-  std::filesystem::path finalize(const Attributes& end_attributes = {}, bool allow_incomplete = false);
+  /// Writes `end_attributes` (e.g. end_time), `rows_done`, `complete`, flushes, closes,
+  /// calls `before_rename` with the closed .partial (e.g. to write the XDMF sidecar, so
+  /// that a final file never exists without it) and renames the .partial to
+  /// final_path(), which it returns. Throws OutputError if rows are missing and
+  /// !allow_incomplete, if a variable lacks the chunk of a row marked done (a finished
+  /// file never holds never-written points), or if final_path() appeared meanwhile and
+  /// !force; WriteError if writing fails.
+  std::filesystem::path finalize(const Attributes& end_attributes = {}, bool allow_incomplete = false,
+                                 const std::function<void(const std::filesystem::path&)>& before_rename = {});
 
   bool is_open() const;
 
@@ -163,6 +212,9 @@ struct StudyState {
   StudySchema schema;                 ///< axes, trailing dims, variables, global attributes
   std::vector<std::uint8_t> done;     ///< one byte per row, flat C order over leading axes
   std::size_t rows_done = 0;          ///< number of non-zero entries of done
+  /// The done mask could not be read (it fails its checksum): `done` then marks the rows
+  /// whose chunks are stored for every variable (their checksums not yet verified).
+  bool mask_damaged = false;
 };
 
 /// Reads the schema and done mask of a study file written by StudyWriter (either path
