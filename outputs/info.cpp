@@ -69,6 +69,7 @@ StudyInfo read_info(const fs::path& path, const InfoOptions& options) {
   }
   info.rows_total = s.row_count();
   info.rows_done = state.rows_done;
+  info.mask_damaged = state.mask_damaged;
   info.points_total = s.point_count();
   info.points_done = state.rows_done * s.row_length();
 
@@ -98,7 +99,11 @@ StudyInfo read_info(const fs::path& path, const InfoOptions& options) {
     RowReader reader(state.file, it->name);
     for (std::size_t row = 0; row < state.done.size(); ++row) {
       if (!state.done[row]) continue;
-      for (double v : reader.row(row).values) ++counts[static_cast<std::int64_t>(v)];
+      try {
+        for (double v : reader.row(row).values) ++counts[static_cast<std::int64_t>(v)];
+      } catch (const H5Error&) {
+        ++info.rows_damaged;  // what --resume recomputes: said, not fatal
+      }
     }
     for (const auto& [value, count] : counts) {
       std::string meaning = "unknown";
@@ -170,6 +175,11 @@ std::string format_info(const StudyInfo& info, const InfoOptions& options) {
   }
   o << "completion: " << info.rows_done << " / " << info.rows_total << " rows (" << info.points_done << " / "
     << info.points_total << " points, " << percent(info.rows_done, info.rows_total) << ")\n";
+  if (info.mask_damaged)
+    o << "damaged: the done mask fails its checksum; rows counted as done where every variable holds them\n";
+  if (info.rows_damaged)
+    o << "damaged: " << info.rows_damaged << " rows marked done cannot be read back (missing or failing their "
+      << "checksum); a resume recomputes them\n";
   if (!info.status_variable.empty()) {
     o << "status of written points (" << info.status_variable << "):\n";
     std::size_t failed = 0;

@@ -47,6 +47,10 @@ struct StudyInfo {
   std::size_t points_total = 0, points_done = 0;
   std::string status_variable;     ///< empty when the file has none
   std::vector<StatusCount> status_counts;  ///< over done rows, ascending value, non-zero counts
+  /// Rows marked done whose status cannot be read back (missing, or failing their
+  /// checksum): damaged; a resume recomputes them. Not in status_counts.
+  std::size_t rows_damaged = 0;
+  bool mask_damaged = false;  ///< the done mask fails its checksum (StudyState::mask_damaged)
   std::uintmax_t file_bytes = 0;
 };
 
