@@ -184,6 +184,8 @@ py::dict run_study_py(const py::object& study_arg, const py::object& out_arg, co
   } catch (const out::ResumeMismatch& e) {
     throw InputError("the study changed since the interrupted run; refusing to resume (" + std::string(e.what()) +
                      "); write the changed study to another file, or pass force=True to start over");
+  } catch (const out::FileBusy& e) {
+    throw InputError(e.what());  // resume=True or force=True would be refused alike
   } catch (const out::OutputError& e) {
     std::string hint;
     if (!resume && fs::exists(out::partial_path_for(output))) {
