@@ -302,16 +302,19 @@ void StudyWriter::Impl::fail_write(const std::exception& e) {
 }
 
 void StudyWriter::Impl::reserve_for_flush() {
-  // Room for what the flush writes (metadata, the done marks) past the space HDF5 has
-  // allocated so far; the flush itself then cannot hit a full disk halfway.
+  // Room for what the flush writes: the space HDF5 allocated since the last flush (also
+  // holes below the end of the file: metadata blocks not written yet) and a margin past
+  // it. Space before that was reserved by the previous flush, then written by it.
   constexpr std::uintmax_t kFlushMargin = std::uintmax_t{1} << 20;
   haddr_t eoa = 0;
   if (H5Fget_eoa(file, &eoa) < 0) {
     H5Eclear2(H5E_DEFAULT);
     return;
   }
-  if (const int err = fault::reserve(file, static_cast<std::uintmax_t>(eoa) + kFlushMargin))
+  const auto to = static_cast<std::uintmax_t>(eoa) + kFlushMargin;
+  if (const int err = fault::reserve(file, std::min<std::uintmax_t>(reserved_from, eoa), to))
     fail_write(WriteError("no room for the next flush: " + fault::errno_text(err)));
+  reserved_from = static_cast<std::uintmax_t>(eoa);
 }
 
 void StudyWriter::Impl::flush() {

@@ -82,6 +82,7 @@ struct StudyWriter::Impl {
   /// fail_write) and every further write is refused with this message.
   std::string write_failure;
   ResumeReport resume;  ///< what open_for_resume found
+  std::uintmax_t reserved_from = 0;  ///< end of the space HDF5 had allocated at the last flush
 
   std::string var_at(std::size_t i) const { return h5::where(partial_path.string(), schema.variables[i].name); }
 

@@ -213,13 +213,10 @@ std::string errno_text(int err) { return std::string(std::strerror(err)) + " (er
 
 bool use_detachable_driver(hid_t fapl) { return driver_id() >= 0 && H5Pset_driver(fapl, driver_id(), nullptr) >= 0; }
 
-int reserve(hid_t file, std::uintmax_t bytes) {
+int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to) {
   PosixFile* f = posix_file(file);
-  struct stat st {};
-  if (!f || f->detached || ::fstat(f->fd, &st) != 0) return 0;
-  const auto size = static_cast<std::uintmax_t>(st.st_size);
-  if (size >= bytes) return 0;
-  if (::fallocate(f->fd, 0, static_cast<off_t>(size), static_cast<off_t>(bytes - size)) == 0) return 0;
+  if (!f || f->detached || to <= from) return 0;
+  if (::fallocate(f->fd, 0, static_cast<off_t>(from), static_cast<off_t>(to - from)) == 0) return 0;
   const int err = errno;
   return err == EOPNOTSUPP || err == ENOSYS ? 0 : err;
 }

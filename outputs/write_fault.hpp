@@ -32,10 +32,10 @@ std::string errno_text(int err);
 bool use_detachable_driver(hid_t fapl);
 
 /// Makes the blocks of the file behind HDF5 `file` (opened with the driver above)
-/// allocated up to `bytes` (fallocate past its current end). Returns 0, or the errno
-/// (ENOSPC, EFBIG, ...); 0 as well where the file system cannot preallocate (then a full
-/// disk shows at the next write).
-int reserve(hid_t file, std::uintmax_t bytes);
+/// allocated from `from` up to `to` (fallocate: holes HDF5 allocated but has not written
+/// yet, and past the end). Returns 0, or the errno (ENOSPC, EFBIG, ...); 0 as well where
+/// the file system cannot preallocate (then a full disk shows at the next write).
+int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to);
 
 /// After a write failure: from now on HDF5's writes of `file` (opened with the driver
 /// above) go to memory, never to the disk. HDF5 has no way to close a file without
