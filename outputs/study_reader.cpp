@@ -1,6 +1,7 @@
 // The readers of study files (read_schema, read_state, RowReader, read_variable, ...)
 // and the helpers they share with the writer (study_writer_impl.hpp).
 #include <algorithm>
+#include <cstdlib>
 #include <sstream>
 
 #include "outputs/study_writer_impl.hpp"
@@ -112,7 +113,24 @@ bool is_dataset(hid_t loc, const std::string& name, std::string_view where) {
 h5::File open_readonly(const fs::path& file) {
   if (!fs::exists(file)) throw OutputError("no such file: '" + file.string() + "'");
   const std::string at = h5::where(file.string());
-  return h5::File(check_id(H5Fopen(file.c_str(), H5F_ACC_RDONLY, h5::file_access(at)), "opening for reading", at));
+  const h5::PropList fapl = h5::file_access(at);  // named: closing it would clear the error stack
+  const hid_t id = H5Fopen(file.c_str(), H5F_ACC_RDONLY, fapl);
+  if (id < 0) {
+    const std::string stack = h5::error_stack();
+    if (stored_end(stack) > 0)
+      throw OutputError("'" + file.string() + "' ends before the end its superblock records (" + stack +
+                        "): its last writes never reached the disk (a write error); a resume extends it "
+                        "to that length and recomputes what is missing");
+    throw H5Error("HDF5: opening for reading failed for " + at + ": " + stack);
+  }
+  return h5::File(id);
+}
+
+std::uintmax_t stored_end(const std::string& h5_stack) {
+  const std::string key = "stored_eof = ";
+  const auto at = h5_stack.find(key);
+  if (h5_stack.find("truncated file") == std::string::npos || at == std::string::npos) return 0;
+  return std::strtoull(h5_stack.c_str() + at + key.size(), nullptr, 10);
 }
 
 h5::Dataset open_dataset(hid_t f, const fs::path& file, const std::string& name) {

@@ -1,6 +1,9 @@
 // StudyWriter::open_for_resume: checks that a .partial belongs to the study, then
 // copies its finished rows (verified: stored, checksums right) into a fresh layout that
 // replaces it.
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
 #include <sstream>
 
@@ -161,6 +164,24 @@ void copy_finished_rows(StudyWriter::Impl& m, const fs::path& partial, const Stu
   }
 }
 
+/// A .partial shorter than its superblock records (HDF5: "truncated file") is extended to
+/// that length, so that it opens; returns the bytes added (0 if it opened as it was).
+std::uintmax_t restore_length(const fs::path& partial) {
+  const h5::PropList fapl = h5::file_access(h5::where(partial.string()));  // named: see open_readonly
+  const hid_t id = H5Fopen(partial.c_str(), H5F_ACC_RDONLY, fapl);
+  if (id >= 0) {
+    H5Fclose(id);
+    return 0;
+  }
+  const std::uintmax_t end = stored_end(h5::error_stack());
+  const std::uintmax_t size = fs::file_size(partial);
+  if (end <= size) return 0;
+  if (::truncate(partial.c_str(), static_cast<off_t>(end)) != 0)
+    throw WriteError("cannot extend '" + partial.string() + "' to the " + std::to_string(end) +
+                     " bytes its superblock records: " + fault::errno_text(errno));
+  return end - size;
+}
+
 }  // namespace
 
 StudyWriter StudyWriter::open_for_resume(const fs::path& path, const StudySchema& expected,
@@ -178,6 +199,7 @@ StudyWriter StudyWriter::open_for_resume(const fs::path& path, const StudySchema
     throw OutputError("'" + path.string() + "' exists; refusing to resume into it without force");
 
   FileLock writer_lock(partial);
+  const std::uintmax_t restored = restore_length(partial);
   StudyState state;
   try {
     state = read_state(partial);
@@ -197,6 +219,7 @@ StudyWriter StudyWriter::open_for_resume(const fs::path& path, const StudySchema
   impl->schema.attributes.emplace_back("resume_count", count);
   impl->options = options;
   impl->final_path = path;
+  impl->resume.bytes_restored = restored;
   // Lay out a fresh file next to the .partial, copy the done rows into it, then replace.
   const fs::path rebuild = resume_copy_path(partial);
   impl->partial_path = rebuild;

@@ -124,14 +124,19 @@ grid::RunSummary compute_rows(const grid::Engine& engine, StudyWriter& writer, c
 
 /// What a resume found wrong in the .partial, for RunStart::note; empty if nothing.
 std::string resume_note(const ResumeReport& r) {
-  std::string note;
+  std::vector<std::string> lines;
+  if (r.bytes_restored)
+    lines.push_back("resume: the .partial was " + std::to_string(r.bytes_restored) +
+                    " bytes shorter than its superblock records (its last writes failed); extended so that it opens");
   if (r.mask_damaged)
-    note = "resume: the done mask of the .partial is damaged; rows were taken as finished where every "
-           "variable holds them and their checksums are right";
+    lines.emplace_back("resume: the done mask of the .partial is damaged; rows were taken as finished where every "
+                       "variable holds them and their checksums are right");
   if (r.rows_damaged)
-    note += std::string(note.empty() ? "" : "\n") + "resume: " + std::to_string(r.rows_damaged) + " of the " +
-            std::to_string(r.rows_marked) +
-            " finished rows of the .partial are missing or fail their checksum (damaged); they are recomputed";
+    lines.push_back("resume: " + std::to_string(r.rows_damaged) + " of the " + std::to_string(r.rows_marked) +
+                    " finished rows of the .partial are missing or fail their checksum (damaged); they are "
+                    "recomputed");
+  std::string note;
+  for (const auto& l : lines) note += (note.empty() ? "" : "\n") + l;
   return note;
 }
 

@@ -90,6 +90,10 @@ struct ResumeReport {
   /// The done mask itself could not be read (damaged): rows were taken as written when
   /// every variable's chunk of them is stored and passes its checksum.
   bool mask_damaged = false;
+  /// The .partial was shorter than its superblock records (its last writes failed, as an
+  /// older vcmap could leave it after a full disk): extended by this many (zero) bytes
+  /// so that it opens; rows in the missing part fail their checksums and are recomputed.
+  std::uintmax_t bytes_restored = 0;
 };
 
 /// How a StudyWriter compresses, flushes and treats existing files.

@@ -41,7 +41,12 @@ std::vector<std::string> read_vlen_strings(hid_t ds, std::string_view where);
 std::vector<double> read_doubles(hid_t ds, std::string_view where);
 std::string attr_string(hid_t obj, const std::string& name, std::string_view where);
 bool is_dataset(hid_t loc, const std::string& name, std::string_view where);
+/// Opens `file` read-only; OutputError saying what happened for a file shorter than its
+/// superblock says (HDF5's "truncated file": a last write that failed), H5Error otherwise.
 h5::File open_readonly(const std::filesystem::path& file);
+/// The end of file a "truncated file" HDF5 error stack reports ("stored_eof = N"), 0 if
+/// the stack is not that error.
+std::uintmax_t stored_end(const std::string& h5_stack);
 /// Opens dataset `name`; OutputError naming the datasets there if it is missing.
 h5::Dataset open_dataset(hid_t f, const std::filesystem::path& file, const std::string& name);
 /// True if the chunk of row `row` of chunked dataset `ds` is allocated in the file (a

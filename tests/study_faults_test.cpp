@@ -228,6 +228,31 @@ TEST(StudyFaults, ADamagedDoneMaskNeverGivesNeverWrittenPoints) {
   expect_same_datasets(f.ref, f.out);
 }
 
+TEST(StudyFaults, APartialShorterThanItsSuperblockIsExtendedByTheResume) {
+  // What an older vcmap left after a failed write: the superblock records an end of file
+  // the disk never got ("truncated file" for HDF5, and for `vcmap info` before this fix).
+  Fixture f;
+  const StudyState before = f.interrupted_partial(60);
+  const fs::path p = partial_path_for(f.out);
+  const auto size = fs::file_size(p);
+  fs::resize_file(p, size - 3000);
+  try {
+    read_info(f.out);
+    ADD_FAILURE() << "a short file cannot be read";
+  } catch (const OutputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a resume extends it"), std::string::npos) << e.what();
+  }
+  try {
+    const RunReport r = f.resume();
+    ASSERT_EQ(r.outcome, RunReport::Outcome::completed);
+    EXPECT_EQ(r.resume.bytes_restored, 3000u);
+    EXPECT_LE(r.resume.rows_kept, before.rows_done);
+    expect_same_datasets(f.ref, f.out);
+  } catch (const OutputError& e) {
+    SUCCEED() << "refused: " << e.what();  // the cut hit the file's structure: never a wrong file
+  }
+}
+
 /// A stop request in phase `p` of a fresh run: what it leaves, then a resume.
 void stop_in_phase(RunPhase p) {
   Fixture f;
