@@ -11,6 +11,17 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 option(VCMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets of the input parsers (tests/fuzz; scripts/fuzz.sh runs them). Needs
+# clang (Debian clang-14; libFuzzer comes with libclang-rt-14-dev) and implies the
+# sanitizers, so that one clang build tree serves both (scripts/sanitize.sh).
+option(VCMAP_FUZZ "Build the libFuzzer targets tests/fuzz (clang only; implies VCMAP_SANITIZE)" OFF)
+if(VCMAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VCMAP_FUZZ=ON needs clang (libFuzzer): configure with "
+            "-DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14 (Debian: clang-14, libclang-rt-14-dev)")
+  endif()
+  set(VCMAP_SANITIZE ON CACHE BOOL "" FORCE)
+endif()
 option(VCMAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VCMAP_BUILD_BENCH "Build the vcmap-bench Google Benchmark executable" ON)
 # The Python module (python/): on by default when Debian's pybind11 (pybind11-dev) and the

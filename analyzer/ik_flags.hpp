@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "analyzer/common.hpp"
+#include "core/model/pose.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/model/units.hpp"
 
@@ -97,12 +98,6 @@ inline IkOptions ik_options_from_flags(const IkFlags& f) {
     throw InputError("IK options: " + err);
   }
   return o;
-}
-
-/// |R^T R - I|_max and det R: a rotation to 1e-4 (as solve_ik accepts; it projects onto SO(3)).
-inline bool is_rotation(const Eigen::Matrix3d& R, double* deviation) {
-  *deviation = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  return R.allFinite() && *deviation <= 1e-4 && R.determinant() > 0;
 }
 
 /// "r11,...,r33" (row-major, dimensionless) -> rotation; throws InputError naming `flag`.

@@ -10,6 +10,7 @@ pkgs=(
   python3-h5netcdf netcdf-bin
   python3-dev pybind11-dev python3-pybind11 python3-pytest python3-yaml
   libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
+  clang-14 libclang-rt-14-dev
 )
 missing=()
 for p in "${pkgs[@]}"; do
