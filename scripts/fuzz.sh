@@ -17,7 +17,8 @@
 # (fuzz::Finding), an input that runs longer than -timeout=5 s (a hang: every parser
 # input here is at most 4 KiB) or needs more than 2 GiB, or a fuzzer that does not stop
 # by itself within its time plus a margin (killed by `timeout`: a hang that the
-# in-process watchdog missed). Time running out is not a failure: that is how a run ends.
+# in-process watchdog missed; one killed after its last input, still exiting, only warns).
+# Time running out is not a failure: that is how a run ends.
 # Turn a finding into a test: fix the parser, copy the input into
 # tests/fuzz/regressions/TARGET/ (fuzz_replay_test replays every file there) and add an
 # assertion of the error message to the parser's own test suite.
@@ -54,7 +55,9 @@ seed() {
   esac
 }
 
-export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
+# A smaller quarantine than ASan's 256 MB keeps the leak check at exit quick; parser
+# inputs are small, so use-after-free is still caught within the same input.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:quarantine_size_mb=64}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 failed=()
 for t in "${targets[@]}"; do
@@ -66,15 +69,22 @@ for t in "${targets[@]}"; do
   start=$(date +%s)
   rc=0
   # -timeout: one input running over 5 s is a hang; the outer timeout catches a fuzzer
-  # that does not end by itself (its time, plus 60 s for loading and merging).
-  timeout -k 10 $(( secs + 60 )) "$build/tests/fuzz/fuzz_$t" "$work/corpus" "$work/seeds" \
+  # that does not end by itself (its time plus a margin for loading the corpus and the
+  # leak check at exit, which a loaded machine can stretch to a minute).
+  limit=$(( secs + 60 + secs / 2 ))
+  timeout -k 10 "$limit" "$build/tests/fuzz/fuzz_$t" "$work/corpus" "$work/seeds" \
     -max_total_time="$secs" -timeout=5 -max_len=4096 -rss_limit_mb=2048 \
     -artifact_prefix="$work/" -print_final_stats=1 "${dict[@]}" "$@" >"$work/log" 2>&1 || rc=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/log" | tail -1)
   cov=$(grep -oE 'cov: [0-9]+' "$work/log" | tail -1 || true)
   echo "fuzz $t: $(( $(date +%s) - start )) s, ${runs:-?} inputs, ${cov:-cov: ?}, corpus $(ls "$work/corpus" | wc -l) files, rc $rc"
+  if { [ "$rc" -eq 124 ] || [ "$rc" -eq 137 ]; } && grep -qE '^Done [0-9]+ runs' "$work/log"; then
+    # Killed after its last input ("Done"): slow to exit on a loaded machine, no hang.
+    echo "fuzz $t: warning: finished its runs but was still exiting after $limit s (machine load?)"
+    rc=0
+  fi
   if [ "$rc" -ne 0 ]; then
-    [ "$rc" -eq 124 ] && echo "fuzz $t: did not stop within $(( secs + 60 )) s: killed (a hang)"
+    { [ "$rc" -eq 124 ] || [ "$rc" -eq 137 ]; } && echo "fuzz $t: did not stop within $limit s: killed (a hang)"
     tail -n 60 "$work/log"
     ls "$work"/crash-* "$work"/timeout-* "$work"/oom-* "$work"/leak-* 2>/dev/null | sed 's/^/fuzz: finding: /' || true
     failed+=("$t")

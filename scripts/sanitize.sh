@@ -27,6 +27,13 @@ CC=${VCMAP_ASAN_CC:-clang-14}
 # they use are covered by the suites that do run here) and the plot script (Python).
 # Every other tests/*_test.cpp is built and run, so a new suite is covered by default.
 long=(disk_model_test disks_map_test cli_disks_map_test plot_test)
+# Single tests left to the Release run: each runs a whole study two or three times
+# (tests/data/studies/cli_long.yaml, 20,000 points, or the default study; minutes under
+# the sanitizers) or only renders plots in Python. The paths they cover (kill -9 and
+# SIGINT then resume, the default run) are exercised here by the shorter H5Resume,
+# StudyRunner and RunCli tests.
+long_tests=(RunCli.KillMinus9ThenResumeGivesIdenticalDatasets RunCli.SigintStopsCleanlyAndAChangedStudyIsNotResumed
+            RunCli.DefaultStudyRunsWithoutArguments RunCli.PlotsRenderForTheShippedSmallStudies)
 exes=(fuzz_replay_test)
 for f in tests/*_test.cpp; do
   n=$(basename "$f" .cpp)
@@ -36,26 +43,28 @@ done
 case "$mode" in quick|--build-only|--run-only|--all) ;; *)
   echo "sanitize: unknown mode '$mode' (expected --build-only, --run-only or --all)" >&2; exit 2 ;;
 esac
-if [ "$mode" != "--run-only" ]; then
-stage_start=$(date +%s)
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
-  -DCMAKE_C_FLAGS_DEBUG="-O1 -gline-tables-only" -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_C_COMPILER="$CC" \
-  -DVCMAP_FUZZ=ON -DVCMAP_BUILD_BENCH=OFF -DVCMAP_PYTHON=OFF \
-  -DVCMAP_TEST_TIMEOUT="${VCMAP_ASAN_TEST_TIMEOUT:-300}" >/dev/null
-if [ "$mode" = "--all" ]; then
-  cmake --build build-asan -j"$jobs"
-else
-  cmake --build build-asan -j"$jobs" --target vcmap fuzz_targets "${exes[@]}"
-fi
-echo "sanitize: build $(( $(date +%s) - stage_start )) s"
-fi
+build() {
+  local t0
+  t0=$(date +%s)
+  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
+    -DCMAKE_C_FLAGS_DEBUG="-O1 -gline-tables-only" -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_C_COMPILER="$CC" \
+    -DVCMAP_FUZZ=ON -DVCMAP_BUILD_BENCH=OFF -DVCMAP_PYTHON=OFF \
+    -DVCMAP_TEST_TIMEOUT="${VCMAP_ASAN_TEST_TIMEOUT:-300}" >/dev/null
+  if [ "$mode" = "--all" ]; then
+    cmake --build build-asan -j"$jobs"
+  else
+    cmake --build build-asan -j"$jobs" --target vcmap fuzz_targets "${exes[@]}"
+  fi
+  echo "sanitize: build $(( $(date +%s) - t0 )) s"
+}
+[ "$mode" = "--run-only" ] || build
 [ "$mode" = "--build-only" ] && exit 0
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 exclude=()
-if [ "$mode" != "--all" ]; then  # gtest_discover_tests stands in X_NOT_BUILT for them
-  exclude=(-E "^($(IFS='|'; echo "${long[*]}"))_NOT_BUILT\$")
+if [ "$mode" != "--all" ]; then  # gtest_discover_tests stands in X_NOT_BUILT for unbuilt ones
+  exclude=(-E "^(($(IFS='|'; echo "${long[*]}"))_NOT_BUILT|$(IFS='|'; echo "${long_tests[*]//./\\.}"))\$")
 fi
 run_start=$(date +%s)
 cap=${VCMAP_ASAN_STAGE_CAP:-1500}

@@ -64,7 +64,9 @@ TEST(FuzzReplay, TargetsCsvSeeds) {
 }
 
 TEST(FuzzReplay, EveryRecordedFindingIsRejectedCleanlyOrAccepted) {
+  std::size_t n = 0;
   for (const Target t : vcmap::fuzz::all_targets()) {
-    replay(t, files(kSource / "tests" / "fuzz" / "regressions" / vcmap::fuzz::target_name(t), ""));
+    n += replay(t, files(kSource / "tests" / "fuzz" / "regressions" / vcmap::fuzz::target_name(t), ""));
   }
+  if (n == 0) GTEST_SKIP() << "no finding recorded in tests/fuzz/regressions yet";
 }
