@@ -1,4 +1,4 @@
-# Fuzzing of the input parsers (README, "Tests").
+# Fuzzing of the input parsers (README, "Tests and CI stages").
 # * fuzz_replay_test (every build): the seed corpus and every recorded finding
 #   (regressions/TARGET/*) through each target, as a GoogleTest suite.
 # * fuzz_<target> (-DVCMAP_FUZZ=ON, clang only): libFuzzer executables; run them with

@@ -1,4 +1,4 @@
-// The input parsers under fuzzing (tests/fuzz/README in the top-level README, "Tests"):
+// The input parsers under fuzzing (README, "Tests and CI stages"):
 // one entry point per parser, shared by the libFuzzer executables (fuzz_main.cpp, clang
 // build -DVCMAP_FUZZ=ON) and the GoogleTest replay of the seed corpus and of every input
 // a fuzzer has found (fuzz_replay_test.cpp, every build).
