@@ -26,7 +26,7 @@ CC=${VCMAP_ASAN_CC:-clang-14}
 # solves and disk maps (minutes each at -O1 under the sanitizers; the parsers and writers
 # they use are covered by the suites that do run here) and the plot script (Python).
 # Every other tests/*_test.cpp is built and run, so a new suite is covered by default.
-long=(disk_model_test disks_map_test cli_disks_map_test plot_test)
+long=(disk_model_test disk_study_test cli_disks_map_test plot_test)
 # Single tests left to the Release run: each runs a whole study two or three times
 # (tests/data/studies/cli_long.yaml, 20,000 points, or the default study; minutes under
 # the sanitizers) or only renders plots in Python. The paths they cover (kill -9 and

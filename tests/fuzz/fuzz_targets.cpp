@@ -7,16 +7,16 @@
 #include "core/model/targets_csv.hpp"
 #include "core/model/units.hpp"
 #include "grids/study.hpp"
-#include "outputs/disk_map.hpp"
 
 namespace vcmap::fuzz {
 
 namespace {
 
 // Relative robot paths of a study resolve against configs/studies (so that the seeds'
-// `robot: ../paper_robot.yaml` loads); a disk map resolves them against its own folder.
+// `robot: ../paper_robot.yaml` loads); a disk study against configs/disks.
 const std::string kStudyBase = std::string(VCMAP_SOURCE_DIR) + "/configs/studies";
-const std::string kMapSource = std::string(VCMAP_SOURCE_DIR) + "/configs/disks/fuzz_map.yaml";
+const std::string kMapBase = std::string(VCMAP_SOURCE_DIR) + "/configs/disks";
+const std::string kMapSource = kMapBase + "/fuzz_map.yaml";
 
 void check(bool ok, const std::string& what) {
   if (!ok) throw Finding(what);
@@ -79,20 +79,25 @@ void study_yaml(const std::string& text) {
   check(s.point_count() == points, "point_count() != product of the axis sizes");
 }
 
-void disk_map(const std::string& text) {
-  out::DiskMapConfig c;
+void disk_map(const std::string& input) {
+  // The assumption map is a study of kind disks (`vcmap disks --map`); an input without a
+  // kind is read as one, so that the fuzzer explores the disk-specific keys.
+  const std::string text = input.find("kind:") == std::string::npos ? "kind: disks\n" + input : input;
+  grid::Study s;
   try {
-    c = out::parse_disk_map(text, kMapSource);
+    s = grid::load_study_yaml(text, kMapSource, kMapBase);
   } catch (const InputError& e) {
     check_message(e, kMapSource);
     return;
   }
-  check(c.points() >= 1, "a map without points was accepted");
-  check_finite(c.theta, "theta");
-  check_finite(c.load, "load");
-  check(static_cast<int>(c.delta.size()) == static_cast<int>(c.robot.segments.size()), "delta per segment");
-  for (const int d : c.disks) check(d >= 1, "a disk count below 1");
-  check(std::abs(c.load_direction.norm() - 1.0) < 1e-12, "load_direction is not a unit vector");
+  check(s.point_count() >= 1, "a study without points was accepted");
+  for (const grid::GridAxis& a : s.axes)
+    for (const auto& v : a.values) check_finite(v, "axis " + a.name);
+  if (s.kind != grid::StudyKind::disks) return;
+  check(s.disk.disks.size() == s.robot.segments.size(), "disks per segment");
+  for (const int d : s.disk.disks) check(d >= 1, "a disk count below 1");
+  std::string err;
+  check(s.disk.options.IsValid(&err), "accepted disk options are invalid: " + err);
 }
 
 void targets_csv(const std::string& text) {

@@ -21,7 +21,7 @@ namespace vcmap::fuzz {
 enum class Target {
   robot_yaml,   ///< parse_robot_yaml: emit/parse round trip of an accepted robot
   study_yaml,   ///< load_study_yaml: axis sizes, finite coordinates
-  disk_map,     ///< out::parse_disk_map (the assumption-map config of `vcmap disks --map`)
+  disk_map,     ///< a disk study (kind: disks; the assumption map of `vcmap disks --map`)
   targets_csv,  ///< parse_targets_csv (`vcmap path --targets`): finite, rotations
   units,        ///< parse_quantity / parse_quantity_list in every dimension; format_exact
 };
