@@ -1,22 +1,30 @@
-// The nonlinear-equation drivers of core, over small problem concepts (each documented at
-// its driver). Dense Eigen linear algebra; the problems own the scaling, the counters and
-// the messages.
+// The nonlinear-equation drivers of core: one per algorithm, each over a small problem
+// concept documented at the driver. Dense Eigen linear algebra; the problems own the
+// residual, the Jacobian, the scaling, the counters and the messages; the drivers own the
+// iteration. Every solver of core iterates through one of these three:
 //
 //  * levenberg_marquardt: Levenberg-Marquardt with Nielsen's damping update (or plain
-//    Newton), projection onto bounds, stall test. Used by the VC IK (tip-to-base and
-//    damped least squares) and the CC IK.
+//    Newton). Policies (LmSettings): damping relative to max diag(J^T J) or absolute,
+//    Marquardt's diagonal floor, acceptance threshold on the gain ratio, step cap, bounds
+//    (projection), stall test, vanished-step test, and when the Jacobian is renewed: lazily
+//    at the next iteration, or eagerly after each accepted step with a Broyden update as
+//    fallback (so that the last accepted point carries a Jacobian for the next solve of a
+//    chain). Used by the FK (absolute damping 1e-9, floor 1e-12, acceptance rho > 0, eager),
+//    the VC IK (tip-to-base and damped least squares) and the CC IK.
+//  * damped_newton: Newton with a line search, either Armijo backtracking on a merit function
+//    or Deuflhard's natural monotonicity test (affine covariant, the damping factor
+//    predicted from the last one); the Jacobian either with every residual (linearize) or
+//    on its own after the convergence test (jacobian), which keeps the accepted trial's
+//    residual; optionally abandons a start whose merit falls too slowly. Used by the lumped
+//    rod (Armijo, linearize), the CC two-arc chord reduction (Armijo on |r|, central
+//    differences, abandonment) and the disk model (Deuflhard).
 //  * broyden_iterate: quasi-Newton steps with good Broyden updates of a given Jacobian,
 //    scalar residuals only, ending at the first step without decrease. Used by the warm
 //    starts of the FK and of the tip-to-base IK.
-//  * damped_newton: Newton with a backtracking (Armijo) line search on a merit function.
-//    Used by the lumped rod.
 //
-// Not (yet) ported, because their arithmetic or control flow differs from these drivers
-// and outputs must stay bit-identical: the FK's own Levenberg-Marquardt (core/solvers/fk.cpp:
-// absolute initial damping 1e-9, floor 1e-12 on diag(J^T J), acceptance at rho > 0, a
-// fresh Jacobian or a Broyden update after each accepted step), the disk model's
-// Deuflhard-damped Newton (core/reference/disk_model.cpp) and the CC two-arc Newton
-// (core/solvers/cc_ik.cpp: central-difference Jacobian, step cap, start abandonment).
+// The ports of the FK, the disk model and the CC two-arc Newton onto these drivers kept
+// every floating-point operation in its order: the outputs are bit-identical to their
+// former private loops (tests/newton_test.cpp tests the drivers themselves).
 #pragma once
 
 #include <Eigen/Dense>
@@ -75,62 +83,167 @@ BroydenEnd broyden_iterate(P& prob, int max_iterations, int max_total, int* tota
   }
 }
 
+
+// ---- Damped Newton with a line search -------------------------------------------------
+
 /// Settings of damped_newton().
 struct NewtonSettings {
   int max_iterations = 50;  ///< Newton steps
-  int max_backtracks = 40;  ///< trial step lengths 1, 1/2, ..., 2^-(max_backtracks - 1)
-  double armijo = 1e-4;     ///< accept t when merit(r(x + t dx)) < (1 - armijo t) merit(r(x))
+  /// How a step length t in (0, 1] of the Newton step dx is chosen.
+  enum class Damping {
+    /// Backtracking t = 1, 1/2, ..., 2^-(max_backtracks - 1) until
+    /// merit(r(x + t dx)) < (1 - armijo t) merit(r(x)).
+    armijo,
+    /// Deuflhard's natural monotonicity test (affine covariant): t starts at min(1, 2 t_last)
+    /// and halves down to min_damping until done(r(x + t dx)) or the simplified Newton
+    /// correction has |J^-1 r(x + t dx)| <= (1 - t/4) |J^-1 r(x)| (P::monotonicity). For
+    /// problems whose residual norm is no merit function (badly scaled equations: a good
+    /// Newton step may raise it).
+    deuflhard,
+  };
+  Damping damping = Damping::armijo;
+  int max_backtracks = 40;          ///< armijo: trial step lengths
+  double armijo = 1e-4;             ///< armijo: sufficient-decrease constant (0: any decrease)
+  double min_damping = 1.0 / 1024;  ///< deuflhard: smallest step length tried
+  /// If >= 0: after give_up_after steps, end (no_decrease) as soon as merit(r) is above
+  /// give_up_ratio times the merit at the start (a start on the way to another branch or
+  /// to none; the caller tries the next one).
+  int give_up_after = -1;
+  double give_up_ratio = 0.1;
 };
 
-/// How damped_newton() ended.
+/// How damped_newton() ended. no_decrease: no step length passed the line search, or the
+/// give-up test fired.
 enum class NewtonEnd { converged, max_iterations, failed_evaluation, singular, no_decrease };
 
 struct NewtonStats {
-  int iterations = 0;   ///< Newton steps
-  int linearizations = 0;  ///< successful residual + Jacobian evaluations
-  int trials = 0;       ///< line-search residual evaluations (successful or not)
+  int iterations = 0;      ///< Newton steps
+  int linearizations = 0;  ///< successful Jacobian evaluations (linearize() or jacobian())
+  int trials = 0;          ///< line-search residual evaluations (successful or not)
 };
 
-/// Damped Newton with a backtracking line search, on a problem P with
+namespace detail {
+
+template <class P>
+void accept_point(P& prob) {
+  if constexpr (requires { prob.accept(); }) prob.accept();
+}
+
+/// Armijo backtracking from x along dx; on success *xt, *rt are the accepted trial.
+template <class P, class V>
+bool armijo_search(P& prob, const NewtonSettings& s, const V& x, const V& r, const V& dx, V* xt,
+                   V* rt, NewtonStats* st) {
+  const double f0 = prob.merit(r);
+  double t = 1.0;
+  for (int k = 0; k < s.max_backtracks; ++k, t *= 0.5) {
+    *xt = x + t * dx;
+    ++st->trials;
+    if (prob.residual(*xt, rt) && prob.merit(*rt) < (1.0 - s.armijo * t) * f0) return true;
+  }
+  return false;
+}
+
+/// Deuflhard's damping from x along dx; *a is the step length, kept from the last step.
+template <class P, class V>
+bool deuflhard_search(P& prob, const NewtonSettings& s, const V& x, const V& dx, double* a, V* xt,
+                      V* rt, NewtonStats* st) {
+  *a = std::min(1.0, 2 * *a);
+  for (; *a >= s.min_damping; *a *= 0.5) {
+    *xt = x + *a * dx;
+    ++st->trials;
+    if (!prob.residual(*xt, rt)) continue;  // not finite: shorter
+    if (prob.done(*rt) || prob.monotonicity(*rt) <= 1 - *a / 4) return true;
+  }
+  return false;
+}
+
+}  // namespace detail
+
+/// Damped Newton with a line search (NewtonSettings::damping), on a problem P with
 ///   using Vector = ...;                                  // Eigen vector type of x and r
-///   bool linearize(const Vector& x, Vector* r);          // residual and Jacobian at x (P keeps J)
-///   bool done(const Vector& r);                          // convergence test at a linearization
-///   bool step(const Vector& r, Vector* dx);              // Newton step from the kept J; false if not finite
-///   bool residual(const Vector& x, Vector* r);           // trial point
-///   double merit(const Vector& r);                       // line-search merit, e.g. |r / scale|^2
-/// Every iteration linearizes at x (so an accepted trial's residual is evaluated again,
-/// with the Jacobian). On return x is the last accepted point.
+///   bool done(const Vector& r);                          // convergence test (also of trials
+///                                                        // with deuflhard)
+///   bool step(const Vector& r, Vector* dx);              // Newton step from P's Jacobian;
+///                                                        // false if not finite
+///   bool residual(const Vector& x, Vector* r);           // trial point; false if not finite
+/// and one of
+///   bool linearize(const Vector& x, Vector* r);          // residual and Jacobian at x (P
+///                                                        // keeps J), every iteration: an
+///                                                        // accepted trial is evaluated again
+///   bool jacobian(const Vector& x, const Vector& r);     // Jacobian at the current point x,
+///                                                        // whose residual r is known (the
+///                                                        // start's or the accepted trial's),
+///                                                        // after the convergence test
+/// and, as the settings need them,
+///   double merit(const Vector& r);                       // armijo, give-up: e.g. |r / scale|^2
+///   double monotonicity(const Vector& rt);               // deuflhard: |J^-1 rt| / |J^-1 r|
+///                                                        // with the J of the last step()
+///                                                        // (a damping whose hook is missing
+///                                                        // accepts no step)
+///   void accept();                                       // optional: the last residual()
+///                                                        // point is current
+/// On return x is the last accepted point.
 template <class P>
 NewtonEnd damped_newton(P& prob, const NewtonSettings& s, typename P::Vector* x, NewtonStats* st) {
   using Vector = typename P::Vector;
-  Vector r, rt, dx;
-  for (;;) {
-    if (!prob.linearize(*x, &r)) return NewtonEnd::failed_evaluation;
-    ++st->linearizations;
+  constexpr bool kOwnJacobian = requires(const Vector& v) { prob.jacobian(v, v); };
+  constexpr bool kMerit = requires(const Vector& v) { prob.merit(v); };
+  constexpr bool kMonotonicity = requires(const Vector& v) { prob.monotonicity(v); };
+  Vector r, rt, dx, xt;
+  if constexpr (kOwnJacobian) {
+    if (!prob.residual(*x, &r)) return NewtonEnd::failed_evaluation;
+    detail::accept_point(prob);
+  }
+  double m0 = 0;   // merit at the start (give-up test)
+  double a = 1.0;  // deuflhard: the last step length
+  for (int k = 0;; ++k) {  // k: steps taken in this call
+    if constexpr (!kOwnJacobian) {
+      if (!prob.linearize(*x, &r)) return NewtonEnd::failed_evaluation;
+      ++st->linearizations;
+    }
     if (prob.done(r)) return NewtonEnd::converged;
     if (st->iterations >= s.max_iterations) return NewtonEnd::max_iterations;
-    ++st->iterations;
-    if (!prob.step(r, &dx)) return NewtonEnd::singular;
-    const double f0 = prob.merit(r);
-    double t = 1.0;
-    bool accepted = false;
-    for (int k = 0; k < s.max_backtracks; ++k, t *= 0.5) {
-      const Vector xt = *x + t * dx;
-      ++st->trials;
-      if (prob.residual(xt, &rt) && prob.merit(rt) < (1.0 - s.armijo * t) * f0) {
-        *x = xt;
-        accepted = true;
-        break;
+    if constexpr (kMerit) {
+      if (s.give_up_after >= 0) {
+        const double m = prob.merit(r);
+        if (k == 0) m0 = m;
+        if (k >= s.give_up_after && m > s.give_up_ratio * m0) return NewtonEnd::no_decrease;
       }
     }
+    if constexpr (kOwnJacobian) {
+      if (!prob.jacobian(*x, r)) return NewtonEnd::failed_evaluation;
+      ++st->linearizations;
+    }
+    ++st->iterations;
+    if (!prob.step(r, &dx)) return NewtonEnd::singular;
+    bool accepted = false;  // (a damping whose hook P lacks accepts nothing)
+    if (s.damping == NewtonSettings::Damping::armijo) {
+      if constexpr (kMerit) accepted = detail::armijo_search(prob, s, *x, r, dx, &xt, &rt, st);
+    } else {
+      if constexpr (kMonotonicity) accepted = detail::deuflhard_search(prob, s, *x, dx, &a, &xt, &rt, st);
+    }
     if (!accepted) return NewtonEnd::no_decrease;
+    x->swap(xt);
+    if constexpr (kOwnJacobian) r.swap(rt);
+    detail::accept_point(prob);
   }
 }
 
+// ---- Levenberg-Marquardt ----------------------------------------------------------------
+
 /// Settings of levenberg_marquardt().
 struct LmSettings {
-  int max_iterations = 50;        ///< steps tried (accepted or not)
-  double initial_damping = 1e-6;  ///< lambda_0 relative to max diag(J^T J)
+  int max_iterations = 50;  ///< steps tried (accepted or not)
+  /// true: initial_damping, diagonal_floor and max_damping are multiples of max diag(J^T J)
+  /// (with Levenberg's D = I this makes the damping invariant under a scaling of the
+  /// residuals; Marquardt's D = diag(J^T J) scales by itself); false: absolute numbers.
+  bool relative_damping = true;
+  double initial_damping = 1e-6;  ///< lambda_0
+  double diagonal_floor = 1e-9;   ///< Marquardt: D_kk = max((J^T J)_kk, diagonal_floor)
+  double max_damping = 1e12;      ///< a rejected step that raises lambda above it: stationary
+  /// A trial is accepted when it decreases |r| and its gain ratio rho (actual over
+  /// predicted decrease of |r|^2) exceeds this.
+  double acceptance = 1e-4;
   /// true: D = diag(J^T J) (Marquardt, scale invariant); false: D = I (Levenberg, the
   /// damped least squares step of minimum norm in the scaled unknowns).
   bool marquardt = true;
@@ -139,36 +252,150 @@ struct LmSettings {
   /// Evaluate trial points with residual and Jacobian at once (AD: an accepted step then
   /// needs no separate Jacobian pass).
   bool trial_with_jacobian = false;
+  /// When the Jacobian of a new point is evaluated (without trial_with_jacobian).
+  enum class Refresh {
+    lazy,   ///< at the start of the next iteration (none if that one ends the solve)
+    /// at the start and after each accepted step, if P::needs_jacobian(r) (default
+    /// !done(r)). When it is not needed, or fails after a damped step, a good Broyden update
+    /// along the step replaces it: the final point carries a Jacobian for the next solve of a
+    /// chain (a failure after a plain Newton step ends the solve).
+    eager_broyden,
+  };
+  Refresh refresh = Refresh::lazy;
   /// Stall test: if |r| fell by less than the fraction stall_decrease * stall_window
   /// over the last stall_window iterations, the iteration ends as stationary (a non-zero
   /// minimum approached slowly, e.g. an unreachable target that bends the robot ever
-  /// further: at that rate the tolerance would take thousands of iterations).
+  /// further: at that rate the tolerance would take thousands of iterations). 0: no test.
   double stall_decrease = 1e-3;
   int stall_window = 10;
+  /// A step with |dz|_inf <= min_step (1 + |z|_inf) (after projection) ends as stationary.
+  /// 0: no test.
+  double min_step = 1e-15;
 };
 
 enum class LmEnd { converged, stationary, max_iterations, failed };
+
+/// Why levenberg_marquardt() ended, finer than LmEnd (for messages).
+enum class LmStop {
+  converged,
+  budget,          ///< max_iterations (LmEnd::max_iterations)
+  start,           ///< the start residual failed (failed)
+  start_jacobian,  ///< eager_broyden: the Jacobian at the start failed (failed)
+  jacobian,        ///< a Jacobian at an accepted point failed (failed)
+  singular,        ///< the step is not finite (plain: failed; damped: stationary)
+  trial,           ///< plain Newton: the trial point failed (failed)
+  stall,           ///< the stall test (stationary)
+  vanished,        ///< the (projected) step vanished (stationary)
+  damping,         ///< lambda exceeded max_damping: no step reduces |r| (stationary)
+};
 
 struct LmStats {
   int iterations = 0;
   int residuals = 0;   ///< residual-only evaluations
   int jacobians = 0;   ///< residual + Jacobian evaluations
+  LmStop stop = LmStop::converged;
+  bool secant = false;  ///< J is a Broyden update of the last evaluated Jacobian
 };
+
+namespace detail {
+
+/// The LM step (or plain Newton step) dz for J dz ~ -r; false if it is not finite.
+/// *lambda < 0 on the first damped step; *scale receives the damping scale.
+inline bool lm_step(const LmSettings& s, const Eigen::MatrixXd& J, const Eigen::VectorXd& r,
+                    double* lambda, double* scale, Eigen::VectorXd* dz) {
+  if (s.plain_newton) {
+    *dz = (J.rows() == J.cols()) ? Eigen::VectorXd(-J.partialPivLu().solve(r))
+                                 : Eigen::VectorXd(-J.completeOrthogonalDecomposition().solve(r));
+    return dz->allFinite();
+  }
+  const Eigen::MatrixXd JtJ = J.transpose() * J;
+  *scale = s.relative_damping ? std::max(JtJ.diagonal().maxCoeff(), 1e-300) : 1.0;
+  if (*lambda < 0) *lambda = s.initial_damping * *scale;
+  const double dfloor = s.diagonal_floor * *scale;
+  Eigen::MatrixXd A = JtJ;
+  for (int k = 0; k < A.rows(); ++k) {
+    A(k, k) += *lambda * (s.marquardt ? std::max(JtJ(k, k), dfloor) : 1.0);
+  }
+  *dz = -A.ldlt().solve(J.transpose() * r);
+  return dz->allFinite();
+}
+
+template <class P>
+bool lm_needs_jacobian(P& prob, const Eigen::VectorXd& r) {
+  if constexpr (requires { prob.needs_jacobian(r); }) {
+    return prob.needs_jacobian(r);
+  } else {
+    return !prob.done(r);
+  }
+}
+
+template <class P>
+bool lm_jacobian(P& prob, const Eigen::VectorXd& z, Eigen::VectorXd* r, Eigen::MatrixXd* J,
+                 LmStats* st) {
+  ++st->jacobians;
+  if (!prob.jacobian(z, r, J) || !J->allFinite()) return false;
+  st->secant = false;
+  return true;
+}
+
+/// Makes the trial (zt, rt, Jt) the current point; eager_broyden: renews J (dz the step,
+/// y the residual change). False if the renewal failed after a plain Newton step.
+template <class P>
+bool lm_accept(P& prob, const LmSettings& s, const Eigen::VectorXd& zt, const Eigen::VectorXd& rt,
+               const Eigen::MatrixXd& Jt, const Eigen::VectorXd& dz, Eigen::VectorXd* z,
+               Eigen::VectorXd* r, Eigen::MatrixXd* J, bool* have_j, LmStats* st) {
+  const bool eager = s.refresh == LmSettings::Refresh::eager_broyden && !s.trial_with_jacobian;
+  Eigen::VectorXd y;
+  if (eager && !s.plain_newton) y = rt - *r;
+  prob.accept();
+  *z = zt;
+  *r = rt;
+  if (s.trial_with_jacobian) *J = Jt;
+  *have_j = s.trial_with_jacobian;
+  if (!eager) return true;
+  *have_j = true;
+  const bool need = lm_needs_jacobian(prob, *r);
+  if (need && lm_jacobian(prob, *z, r, J, st)) return true;
+  if (s.plain_newton) return !need;  // (J stays that of the last point)
+  broyden_update(J, dz, y);
+  st->secant = true;
+  return true;
+}
+
+inline bool lm_stalled(const LmSettings& s, const Eigen::VectorXd& r, std::vector<double>* history) {
+  if (s.stall_window <= 0) return false;
+  history->push_back(r.norm());
+  const std::size_t W = static_cast<std::size_t>(s.stall_window);
+  return !s.plain_newton && history->size() > W &&
+         history->back() > (1.0 - s.stall_decrease * W) * (*history)[history->size() - 1 - W];
+}
+
+inline LmEnd lm_end(LmStats* st, LmStop why, LmEnd end) {
+  st->stop = why;
+  return end;
+}
+
+}  // namespace detail
 
 /// Levenberg-Marquardt with Nielsen's damping update on a problem P with
 ///   bool residual(const VectorXd& z, VectorXd* r);               // trial point
 ///   bool jacobian(const VectorXd& z, VectorXd* r, MatrixXd* J);  // residual and Jacobian
+///                                                                // (at the current point
+///                                                                // r is that point's)
 ///   bool done(const VectorXd& r);                                // convergence test
-///   void project(VectorXd* z);                                   // bounds
 ///   void accept();                                               // last evaluation is current
+///   void project(VectorXd* z);                                   // optional: bounds
+///   bool needs_jacobian(const VectorXd& r);                      // optional, eager_broyden
 /// jacobian() is called either at a new point (then accept() follows) or at the current
 /// point. On entry with have_r, r belongs to z (and P's current point is z); with have_j
-/// also J. On return z, r, J hold the last accepted point (J possibly stale).
-/// `stationary`: no step reduces |r| any more (a local minimum of |r| when r != 0);
-/// `failed`: the start point or a plain Newton step is not finite.
+/// also J. On return z, r, J hold the last accepted point (J possibly stale, or a secant
+/// update: st->secant). `stationary`: no step reduces |r| any more (a local minimum of |r|
+/// when r != 0); `failed`: an evaluation or a plain Newton step is not finite. st->stop
+/// tells which test ended it.
 template <class P>
 LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eigen::VectorXd* r,
                           Eigen::MatrixXd* J, bool have_r, bool have_j, LmStats* st) {
+  using detail::lm_end;
   if (!have_r) {
     bool ok;
     if (s.trial_with_jacobian) {
@@ -180,51 +407,40 @@ LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eige
       ok = prob.residual(*z, r);
       have_j = false;
     }
-    if (!ok || !r->allFinite()) return LmEnd::failed;
+    if (!ok || !r->allFinite()) return lm_end(st, LmStop::start, LmEnd::failed);
     prob.accept();
   }
-  const int N = static_cast<int>(z->size());
-  double lambda = -1, nu = 2;
+  if (s.refresh == LmSettings::Refresh::eager_broyden && !have_j && detail::lm_needs_jacobian(prob, *r)) {
+    if (!detail::lm_jacobian(prob, *z, r, J, st)) return lm_end(st, LmStop::start_jacobian, LmEnd::failed);
+    have_j = true;
+  }
+  double lambda = -1, nu = 2, scale = 1;
   std::vector<double> history;  // |r| at the start of every iteration
   Eigen::VectorXd rt, zt, dz;
   Eigen::MatrixXd Jt;
   while (true) {
-    if (prob.done(*r)) return LmEnd::converged;
-    if (st->iterations >= s.max_iterations) return LmEnd::max_iterations;
+    if (prob.done(*r)) return lm_end(st, LmStop::converged, LmEnd::converged);
+    if (st->iterations >= s.max_iterations) return lm_end(st, LmStop::budget, LmEnd::max_iterations);
     if (!have_j) {
-      ++st->jacobians;
-      if (!prob.jacobian(*z, r, J) || !J->allFinite()) return LmEnd::failed;
+      if (!detail::lm_jacobian(prob, *z, r, J, st)) return lm_end(st, LmStop::jacobian, LmEnd::failed);
       have_j = true;
     }
-    history.push_back(r->norm());
-    const std::size_t W = static_cast<std::size_t>(std::max(s.stall_window, 1));
-    if (!s.plain_newton && history.size() > W &&
-        history.back() > (1.0 - s.stall_decrease * W) * history[history.size() - 1 - W]) {
-      return LmEnd::stationary;
-    }
+    if (detail::lm_stalled(s, *r, &history)) return lm_end(st, LmStop::stall, LmEnd::stationary);
     ++st->iterations;
-    const Eigen::MatrixXd JtJ = J->transpose() * *J;
-    const double dmax = std::max(JtJ.diagonal().maxCoeff(), 1e-300);
-    if (s.plain_newton) {
-      dz = (J->rows() == J->cols()) ? Eigen::VectorXd(-J->partialPivLu().solve(*r))
-                                    : Eigen::VectorXd(-J->completeOrthogonalDecomposition().solve(*r));
-      if (!dz.allFinite()) return LmEnd::failed;
-    } else {
-      if (lambda < 0) lambda = s.initial_damping * dmax;
-      Eigen::MatrixXd A = JtJ;
-      for (int k = 0; k < N; ++k) {
-        A(k, k) += lambda * (s.marquardt ? std::max(JtJ(k, k), 1e-9 * dmax) : 1.0);
-      }
-      dz = -A.ldlt().solve(J->transpose() * *r);
-      if (!dz.allFinite()) return LmEnd::stationary;
+    if (!detail::lm_step(s, *J, *r, &lambda, &scale, &dz)) {
+      return lm_end(st, LmStop::singular, s.plain_newton ? LmEnd::failed : LmEnd::stationary);
     }
-    const double dinf = dz.cwiseAbs().maxCoeff();
-    if (dinf > s.max_step) dz *= s.max_step / dinf;
+    if (std::isfinite(s.max_step)) {
+      const double dinf = dz.cwiseAbs().maxCoeff();
+      if (dinf > s.max_step) dz *= s.max_step / dinf;
+    }
     zt = *z + dz;
-    prob.project(&zt);
-    dz = zt - *z;
-    if (dz.cwiseAbs().maxCoeff() <= 1e-15 * (1.0 + z->cwiseAbs().maxCoeff())) {
-      return LmEnd::stationary;  // the (projected) step vanished
+    if constexpr (requires { prob.project(&zt); }) {
+      prob.project(&zt);
+      dz = zt - *z;  // the step taken
+    }
+    if (s.min_step > 0 && dz.cwiseAbs().maxCoeff() <= s.min_step * (1.0 + z->cwiseAbs().maxCoeff())) {
+      return lm_end(st, LmStop::vanished, LmEnd::stationary);
     }
     bool ok;
     if (s.trial_with_jacobian) {
@@ -235,30 +451,24 @@ LmEnd levenberg_marquardt(P& prob, const LmSettings& s, Eigen::VectorXd* z, Eige
       ok = prob.residual(zt, &rt) && rt.allFinite();
     }
     if (s.plain_newton) {
-      if (!ok) return LmEnd::failed;
-      prob.accept();
-      *z = zt;
-      *r = rt;
-      if (s.trial_with_jacobian) *J = Jt;
-      have_j = s.trial_with_jacobian;
+      if (!ok) return lm_end(st, LmStop::trial, LmEnd::failed);
+      if (!detail::lm_accept(prob, s, zt, rt, Jt, dz, z, r, J, &have_j, st)) {
+        return lm_end(st, LmStop::jacobian, LmEnd::failed);
+      }
       continue;
     }
     const double f0 = r->squaredNorm();
     const double pred = f0 - (*r + *J * dz).squaredNorm();
     const double ft = ok ? rt.squaredNorm() : std::numeric_limits<double>::infinity();
     const double rho = (f0 - ft) / std::max(pred, 1e-300);
-    if (ok && ft < f0 && rho > 1e-4) {
-      prob.accept();
-      *z = zt;
-      *r = rt;
-      if (s.trial_with_jacobian) *J = Jt;
-      have_j = s.trial_with_jacobian;
+    if (ok && ft < f0 && rho > s.acceptance) {
+      detail::lm_accept(prob, s, zt, rt, Jt, dz, z, r, J, &have_j, st);
       lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
       nu = 2;
     } else {
       lambda *= nu;
       nu *= 2;
-      if (lambda > 1e12 * dmax) return LmEnd::stationary;
+      if (lambda > s.max_damping * scale) return lm_end(st, LmStop::damping, LmEnd::stationary);
     }
   }
 }
