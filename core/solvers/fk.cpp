@@ -338,12 +338,39 @@ std::string fmt_msg(const char* f, double a, double b, int c) {
   return buf;
 }
 
-/// Levenberg-Marquardt with Nielsen's damping update (or plain Newton). Starts from z
-/// with its fine residual rs (when have_rs) and a Jacobian Js (when have_js); on return
-/// z, rs, Js hold the last accepted point.
+/// The FK for numerics::levenberg_marquardt: ScaledProblem with its convergence test, which
+/// (as every test at the start of an iteration) records the residual in the summary.
+struct FkLm {
+  ScaledProblem& prob;
+  const FkOptions& opt;
+  SolveSummary* sum;
+  bool exact = false;  ///< the last evaluated Jacobian is exact for the fine scheme
+
+  bool done(const Eigen::VectorXd& r) {
+    const double res = inf_norm(r);
+    sum->residual = res;
+    return res <= opt.tolerance;
+  }
+  bool needs_jacobian(const Eigen::VectorXd& r) const { return inf_norm(r) > opt.tolerance; }
+  bool residual(const Eigen::VectorXd& z, Eigen::VectorXd* r) { return prob.residual(z, r); }
+  /// At the current point, whose fine residual is *r (finite differences use it).
+  bool jacobian(const Eigen::VectorXd& z, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
+    if (!prob.jacobian(z, *r, J)) return false;
+    exact = prob.jacobian_is_exact();
+    return true;
+  }
+  void accept() { prob.accept(); }
+};
+
+/// Levenberg-Marquardt with Nielsen's damping update (or plain Newton) by the shared driver
+/// (core/numerics/newton.hpp): damping absolute from 1e-9 on diag(J^T J) floored at 1e-12,
+/// every decrease accepted (rho > 0), a fresh Jacobian after each accepted step that does
+/// not converge, else a Broyden update (the next solve of a chain starts from it). Starts
+/// from z with its fine residual rs (when have_rs); on return z, rs, Js hold the last
+/// accepted point. Sets the summary's status and message.
 void levenberg_marquardt(ScaledProblem& prob, const FkOptions& opt, SolveSummary* sum,
                          Eigen::VectorXd* z, Eigen::VectorXd* rs, Eigen::MatrixXd* Js,
-                         bool have_rs, bool have_js, bool* js_exact) {
+                         bool have_rs, bool* js_exact) {
   *js_exact = false;
   if (!have_rs) {
     if (!prob.residual(*z, rs)) {
@@ -354,101 +381,55 @@ void levenberg_marquardt(ScaledProblem& prob, const FkOptions& opt, SolveSummary
     prob.accept();
   }
   if (sum->initial_residual < 0) sum->initial_residual = inf_norm(*rs);
-  const int N = static_cast<int>(z->size());
-  auto fresh_jacobian = [&]() {
-    if (!prob.jacobian(*z, *rs, Js)) return false;
-    *js_exact = prob.jacobian_is_exact();
-    return true;
-  };
-  if (!have_js && inf_norm(*rs) > opt.tolerance && !fresh_jacobian()) {
-    sum->status = SolveStatus::diverged;
-    sum->message = "diverged: the Jacobian at the initial guess is not finite";
-    return;
-  }
-  double damping = -1, nu = 2;
-  Eigen::VectorXd rt;
-  while (true) {
-    const double res = inf_norm(*rs);
-    sum->residual = res;
-    if (res <= opt.tolerance) {
+  numerics::LmSettings ls;
+  ls.max_iterations = opt.max_iterations - sum->iterations;  // Broyden's steps count too
+  ls.plain_newton = opt.plain_newton;
+  ls.relative_damping = false;
+  ls.initial_damping = 1e-9;
+  ls.diagonal_floor = 1e-12;
+  ls.acceptance = 0;
+  ls.refresh = numerics::LmSettings::Refresh::eager_broyden;
+  ls.stall_window = 0;
+  ls.min_step = 0;
+  FkLm lm{prob, opt, sum};
+  numerics::LmStats st;
+  numerics::levenberg_marquardt(lm, ls, z, rs, Js, true, false, &st);
+  sum->iterations += st.iterations;
+  *js_exact = lm.exact && !st.secant;
+  const double res = sum->residual;
+  switch (st.stop) {
+    case numerics::LmStop::converged:
       sum->status = SolveStatus::converged;
       sum->message = fmt_msg("converged: max |r|/scale = %.3g <= %.3g after %d iterations", res,
                              opt.tolerance, sum->iterations);
       return;
-    }
-    if (sum->iterations >= opt.max_iterations) {
+    case numerics::LmStop::budget:
       sum->status = SolveStatus::max_iterations;
       sum->message = fmt_msg("no convergence: max |r|/scale = %.3g > %.3g after %d iterations",
                              res, opt.tolerance, sum->iterations);
       return;
-    }
-    ++sum->iterations;
-    Eigen::VectorXd dz;
-    if (opt.plain_newton) {
-      dz = -Js->partialPivLu().solve(*rs);
-    } else {
-      const Eigen::MatrixXd JtJ = Js->transpose() * *Js;
-      const Eigen::VectorXd g = Js->transpose() * *rs;
-      if (damping < 0) damping = 1e-9;
-      Eigen::MatrixXd A = JtJ;
-      for (int k = 0; k < N; ++k) A(k, k) += damping * std::max(JtJ(k, k), 1e-12);
-      dz = -A.ldlt().solve(g);
-    }
-    if (!dz.allFinite()) {
+    case numerics::LmStop::damping:
       sum->status = SolveStatus::diverged;
-      sum->message = "diverged: singular shooting Jacobian";
+      sum->message = fmt_msg("diverged: no step reduces the residual (max |r|/scale = %.3g, "
+                             "tolerance %.3g) after %d iterations", res, opt.tolerance,
+                             sum->iterations);
       return;
-    }
-    const Eigen::VectorXd zt = *z + dz;
-    const bool ok = prob.residual(zt, &rt);
-    if (opt.plain_newton) {
-      if (!ok) {
-        sum->status = SolveStatus::diverged;
-        sum->message = "diverged: a plain Newton step gave non-finite values";
-        return;
-      }
-      *z = zt;
-      *rs = rt;
-      prob.accept();
-      if (inf_norm(*rs) > opt.tolerance && !fresh_jacobian()) {
-        sum->status = SolveStatus::diverged;
-        sum->message = "diverged: non-finite Jacobian";
-        return;
-      }
-      continue;
-    }
-    const double f0 = rs->squaredNorm();
-    const double pred = f0 - (*rs + *Js * dz).squaredNorm();
-    const double rho = ok ? (f0 - rt.squaredNorm()) / std::max(pred, 1e-300) : -1.0;
-    if (ok && rho > 0) {
-      const Eigen::VectorXd y = rt - *rs;
-      *z = zt;
-      *rs = rt;
-      prob.accept();
-      damping *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
-      nu = 2;
-      // A fresh Jacobian only if another step is needed; else keep a Broyden update
-      // of the last one for the next solve of a chain.
-      if (inf_norm(*rs) > opt.tolerance) {
-        if (!fresh_jacobian()) {
-          numerics::broyden_update(Js, dz, y);
-          *js_exact = false;
-        }
-      } else {
-        numerics::broyden_update(Js, dz, y);
-        *js_exact = false;
-      }
-    } else {
-      damping *= nu;
-      nu *= 2;
-      if (damping > 1e12) {
-        sum->status = SolveStatus::diverged;
-        sum->message = fmt_msg("diverged: no step reduces the residual (max |r|/scale = %.3g, "
-                               "tolerance %.3g) after %d iterations", res, opt.tolerance,
-                               sum->iterations);
-        return;
-      }
-    }
+    default:
+      break;
+  }
+  sum->status = SolveStatus::diverged;
+  switch (st.stop) {
+    case numerics::LmStop::start_jacobian:
+      sum->message = "diverged: the Jacobian at the initial guess is not finite";
+      return;
+    case numerics::LmStop::trial:
+      sum->message = "diverged: a plain Newton step gave non-finite values";
+      return;
+    case numerics::LmStop::jacobian:
+      sum->message = "diverged: non-finite Jacobian";
+      return;
+    default:  // singular (the stall and vanished-step tests are off)
+      sum->message = "diverged: singular shooting Jacobian";
   }
 }
 
@@ -641,7 +622,7 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
     if (!done && !rs.allFinite()) z = z0;  // the chain broke: restart LM from the guess
   }
   if (!done) {
-    levenberg_marquardt(prob, opt, &sum, &z, &rs, &Js, have_rs, false, &js_exact);
+    levenberg_marquardt(prob, opt, &sum, &z, &rs, &Js, have_rs, &js_exact);
   }
   sol.x = prob.to_x(z);
   sol.jacobian = Js.size() ? prob.unscale_jacobian(Js) : Eigen::MatrixXd();
