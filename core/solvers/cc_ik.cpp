@@ -112,65 +112,65 @@ bool two_arc_chain(const Robot& robot, const Eigen::Vector3d& y, const Eigen::Ve
 
 }  // namespace
 
-TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
-                              const Eigen::Matrix3d& R2, double stem_coupling,
-                              const TwoArcSolution* start, bool any_feed) {
-  TwoArcSolution out;
-  const double L1 = robot.region(1).length, L2 = robot.region(2).length;
-  const double L = L1 + L2;
-  const Eigen::Vector3d z2 = R2.col(2);
-  auto F = [&](const Eigen::Vector3d& y, Eigen::Vector3d* f) {
+namespace {
+
+/// The chord reduction's equations for numerics::damped_newton: the ring-2 position of the
+/// arcs at y = [w1x, w1y, l] minus the target p2. Central-difference Jacobian (the
+/// residual itself is exact, so the solution is exact whatever the Jacobian's accuracy),
+/// steps capped at 0.5 rad (and 0.5 L of feed), merit |r|. `tests` counts the convergence
+/// tests, one per iteration begun (TwoArcSolution::iterations).
+struct TwoArcNewton {
+  using Vector = Eigen::Vector3d;
+  const Robot& robot;
+  const Eigen::Vector3d& p2;
+  const Eigen::Vector3d& z2;
+  double stem_coupling;
+  double L;  ///< L1 + L2
+  Eigen::Matrix3d J;
+  int tests = 0;
+
+  bool residual(const Eigen::Vector3d& y, Eigen::Vector3d* f) const {
     Eigen::Vector3d q;
     Eigen::Matrix3d R;
     Eigen::Vector2d w2;
     if (!two_arc_chain(robot, y, z2, stem_coupling, &q, &R, &w2)) return false;
     *f = q - p2;
     return true;
-  };
-  // Newton with central-difference Jacobian and backtracking. The residual itself is
-  // exact, so the solution is exact whatever the Jacobian's accuracy. A start that has
-  // not gained a factor 10 after 8 iterations is abandoned (another branch or none).
-  auto newton = [&](Eigen::Vector3d y, Eigen::Vector3d* sol, int* its) {
-    Eigen::Vector3d f;
-    if (!F(y, &f)) return false;
-    const double f0 = f.norm();
-    for (int it = 0; it < 30; ++it) {
-      *its += 1;
-      if (f.norm() <= 1e-14 * L) {
-        *sol = y;
-        return true;
-      }
-      if (it >= 8 && f.norm() > 0.1 * f0) return false;
-      Eigen::Matrix3d J;
-      for (int k = 0; k < 3; ++k) {
-        const double h = 1e-6 * (k == 2 ? L : 1.0);
-        Eigen::Vector3d yp = y, ym = y, fp, fm;
-        yp[k] += h;
-        ym[k] -= h;
-        if (!F(yp, &fp) || !F(ym, &fm)) return false;
-        J.col(k) = (fp - fm) / (2 * h);
-      }
-      Eigen::Vector3d dy = -J.fullPivLu().solve(f);
-      if (!dy.allFinite()) return false;
-      const double cap = 0.5;  // rad (and 0.5 L of feed) per step
-      const double big = std::max(std::abs(dy.x()), std::max(std::abs(dy.y()), std::abs(dy.z()) / L));
-      if (big > cap) dy *= cap / big;
-      double t = 1;
-      Eigen::Vector3d yt, ft;
-      bool better = false;
-      for (int ls = 0; ls < 12; ++ls, t *= 0.5) {
-        yt = y + t * dy;
-        if (F(yt, &ft) && ft.norm() < f.norm()) {
-          better = true;
-          break;
-        }
-      }
-      if (!better) return false;
-      y = yt;
-      f = ft;
+  }
+  bool done(const Eigen::Vector3d& f) {
+    ++tests;
+    return f.norm() <= 1e-14 * L;
+  }
+  double merit(const Eigen::Vector3d& f) const { return f.norm(); }
+  bool jacobian(const Eigen::Vector3d& y, const Eigen::Vector3d& /*f*/) {
+    for (int k = 0; k < 3; ++k) {
+      const double h = 1e-6 * (k == 2 ? L : 1.0);
+      Eigen::Vector3d yp = y, ym = y, fp, fm;
+      yp[k] += h;
+      ym[k] -= h;
+      if (!residual(yp, &fp) || !residual(ym, &fm)) return false;
+      J.col(k) = (fp - fm) / (2 * h);
     }
-    return false;
-  };
+    return true;
+  }
+  bool step(const Eigen::Vector3d& f, Eigen::Vector3d* dy) const {
+    *dy = -J.fullPivLu().solve(f);
+    if (!dy->allFinite()) return false;
+    const double cap = 0.5;  // rad (and 0.5 L of feed) per step
+    const double big = std::max(std::abs(dy->x()), std::max(std::abs(dy->y()), std::abs(dy->z()) / L));
+    if (big > cap) *dy *= cap / big;
+    return true;
+  }
+};
+
+/// Starts of the chord reduction: the given solution (if any), the single-arc split of the
+/// total bend e3 -> z2 and an S-shape towards the target (the primary ones, *primary of
+/// them), then a grid of bends.
+std::vector<Eigen::Vector3d> two_arc_starts(const Robot& robot, const Eigen::Vector3d& p2,
+                                            const Eigen::Vector3d& z2, const TwoArcSolution* start,
+                                            std::size_t* primary) {
+  const double L1 = robot.region(1).length, L2 = robot.region(2).length;
+  const double L = L1 + L2;
   std::vector<Eigen::Vector3d> starts;
   if (start && start->ok) {
     // Continue from a given solution (its world-frame bend of segment 1 and its feed).
@@ -178,7 +178,6 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     const Eigen::Vector2d w1 = Rp * start->beta1;
     starts.emplace_back(w1.x(), w1.y(), start->feed);
   }
-  // Single-arc split of the total bend e3 -> z2, and an S-shape towards the target.
   const double sn = std::hypot(z2.x(), z2.y());
   const double th = std::atan2(sn, z2.z());
   const double f = sn > 1e-12 ? th / sn : 1.0;
@@ -197,21 +196,47 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     const double l0 = std::max(0.0, p2.z() - L * std::sin(t) / t);
     starts.emplace_back(-t * std::sin(psi) + wtot.x() * L1 / L, t * std::cos(psi) + wtot.y() * L1 / L, l0);
   }
-  const std::size_t primary = starts.size();
+  *primary = starts.size();
   for (double t : {0.6, 1.6}) {
     for (int k = 0; k < 8; ++k) {
       const double d = k * std::numbers::pi / 4;
       starts.emplace_back(-t * std::sin(d), t * std::cos(d), feed0);
     }
   }
+  return starts;
+}
+
+}  // namespace
+
+TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
+                              const Eigen::Matrix3d& R2, double stem_coupling,
+                              const TwoArcSolution* start, bool any_feed) {
+  TwoArcSolution out;
+  const Eigen::Vector3d z2 = R2.col(2);
+  // Newton with backtracking (any decrease of |r|, 12 halvings) from each start; a start
+  // that has not gained a factor 10 after 8 iterations is abandoned (another branch or
+  // none). 30 convergence tests: 29 steps (the loop this replaced took a 30th step whose
+  // result it never tested).
+  numerics::NewtonSettings ns;
+  ns.max_iterations = 29;
+  ns.max_backtracks = 12;
+  ns.armijo = 0;
+  ns.give_up_after = 8;
+  ns.give_up_ratio = 0.1;
+  std::size_t primary = 0;
+  const std::vector<Eigen::Vector3d> starts = two_arc_starts(robot, p2, z2, start, &primary);
   double best = std::numeric_limits<double>::infinity();
   int its = 0;
   for (std::size_t s = 0; s < starts.size(); ++s) {
     // The first starts are the physically expected branches; the grid only if none of
     // them gives a solution with a non-negative feed.
     if (s == primary && best < 1e6) break;
-    Eigen::Vector3d y;
-    if (!newton(starts[s], &y, &its)) continue;
+    TwoArcNewton prob{robot, p2, z2, stem_coupling, robot.region(1).length + robot.region(2).length, {}, 0};
+    Eigen::Vector3d y = starts[s];
+    numerics::NewtonStats st;
+    const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, &y, &st);
+    its += prob.tests;
+    if (end != numerics::NewtonEnd::converged) continue;
     Eigen::Vector3d q;
     Eigen::Matrix3d R;
     Eigen::Vector2d w2;
