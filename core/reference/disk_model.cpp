@@ -11,6 +11,7 @@
 
 #include "core/solvers/cc.hpp"
 #include "core/numerics/dual.hpp"
+#include "core/numerics/newton.hpp"
 #include "core/numerics/rk4.hpp"
 #include "core/numerics/so3.hpp"
 
@@ -483,46 +484,68 @@ struct Newton {
     ++jacobians;
   }
 
-  // Damped Newton from x with Deuflhard's natural monotonicity test (affine covariant):
-  // a step of length a is accepted when the simplified correction |J^-1 r(x + a dz)| is
-  // below (1 - a/4) |dz|. The scaled residual norm is not a usable merit function here:
-  // the axial rod forces are 1e5 times stiffer than bending, so good Newton steps often
-  // raise it for one iteration. Returns the final max |r|/scale (inf if non-finite).
-  double solve(Eigen::VectorXd* x, double* initial, int max_iterations) {
-    std::vector<RodTrace> T, Tt;
-    Eigen::VectorXd r, rt, xt;
-    double nr = eval(*x, &T, &r);
-    if (initial) *initial = nr;
-    Eigen::MatrixXd J;
-    double a = 1.0;
-    for (int it = 0; it < max_iterations && nr > opt.tolerance && std::isfinite(nr); ++it) {
-      ++iterations;
-      jacobian(*x, T, &J);
-      const Eigen::PartialPivLU<Eigen::MatrixXd> lu(J);
-      const Eigen::VectorXd dz = lu.solve(-r);
-      if (!dz.allFinite()) return INFINITY;
-      const double ndz = dz.norm();
-      a = std::min(1.0, 2 * a);
-      bool accepted = false;
-      for (; a >= 1.0 / 1024; a *= 0.5) {
-        xt = *x + a * dz.cwiseProduct(xs);
-        const double nt = eval(xt, &Tt, &rt);
-        if (!std::isfinite(nt)) continue;
-        const double theta = lu.solve(-rt).norm() / ndz;
-        if (nt <= opt.tolerance || theta <= 1 - a / 4) {
-          accepted = true;
-          nr = nt;
-          break;
-        }
-      }
-      if (!accepted) return nr;  // no acceptable step: give up at this level
-      *x = xt;
-      T.swap(Tt);
-      r.swap(rt);
-    }
-    return nr;
-  }
 };
+
+/// One disk-model solve for numerics::damped_newton with Deuflhard's natural monotonicity
+/// test (affine covariant): a step of length a is accepted when the simplified correction
+/// |J^-1 r(x + a dz)| is below (1 - a/4) |dz|. The scaled residual norm is not a usable
+/// merit function here: the axial rod forces are 1e5 times stiffer than bending, so good
+/// Newton steps often raise it for one iteration. Steps and corrections in the scaled
+/// unknowns z = x ./ xs; the Jacobian at the current point reuses its rod traces.
+struct DiskNewtonProblem {
+  using Vector = Eigen::VectorXd;
+  explicit DiskNewtonProblem(Newton& n) : nw(n) {}
+  Newton& nw;
+  std::vector<RodTrace> T, Tt;  ///< traces of the current point and of the last trial
+  double nt = INFINITY;         ///< max |r|/scale of the last trial (inf if not finite)
+  double current = INFINITY;    ///< that of the current point
+  double first = -1;            ///< that of the start point
+  Eigen::MatrixXd J;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  double ndz = 0;  ///< |dz| of the last step
+
+  bool residual(const Eigen::VectorXd& x, Eigen::VectorXd* r) {
+    nt = nw.eval(x, &Tt, r);
+    if (first < 0) first = nt;
+    return std::isfinite(nt);
+  }
+  void accept() {
+    T.swap(Tt);
+    current = nt;
+  }
+  bool done(const Eigen::VectorXd& r) const { return r.lpNorm<Eigen::Infinity>() <= nw.opt.tolerance; }
+  bool jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& /*r*/) {
+    nw.jacobian(x, T, &J);
+    return true;
+  }
+  bool step(const Eigen::VectorXd& r, Eigen::VectorXd* dx) {
+    lu.compute(J);
+    const Eigen::VectorXd dz = lu.solve(-r);
+    if (!dz.allFinite()) return false;
+    ndz = dz.norm();
+    *dx = dz.cwiseProduct(nw.xs);
+    return true;
+  }
+  double monotonicity(const Eigen::VectorXd& rt) const { return lu.solve(-rt).norm() / ndz; }
+};
+
+/// Damped Newton from x (at most max_iterations steps). Returns the final max |r|/scale (inf
+/// if non-finite or the Jacobian singular); *initial that at x.
+double solve_newton(Newton& nw, Eigen::VectorXd* x, double* initial, int max_iterations) {
+  numerics::NewtonSettings ns;
+  ns.max_iterations = max_iterations;
+  ns.damping = numerics::NewtonSettings::Damping::deuflhard;
+  ns.min_damping = 1.0 / 1024;
+  DiskNewtonProblem prob{nw};
+  numerics::NewtonStats st;
+  const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, x, &st);
+  nw.iterations += st.iterations;
+  *initial = prob.first;
+  if (end == numerics::NewtonEnd::singular || end == numerics::NewtonEnd::failed_evaluation) {
+    return INFINITY;
+  }
+  return prob.current;  // converged, out of iterations, or no acceptable step at this level
+}
 
 /// B with its actuation and loads interpolated from A's (t = 0) to B's (t = 1); A and B
 /// have the same structure (warm_start_compatible). A null A stands for the straight,
@@ -766,6 +789,198 @@ bool warm_start_compatible(const DiskProblem& P, const DiskWarmStart& w) {
   return true;
 }
 
+namespace {
+
+/// Disk poses from the VCM shape: positions at the stations, frames transported.
+std::vector<Pose> vcm_disk_poses(const DiskProblem& problem, const FkSolution& vcm) {
+  std::vector<Pose> vdisks;
+  const double Ltot = problem.stations.back() + problem.end_effector_length;
+  const M3 R0 = rot_z_angle_axis(problem.base_rotation);
+  M3 Rprev = R0;
+  // positions: interpolate the VCM shape (assumed sampled densely and uniformly)
+  const auto& sh = vcm.shape;
+  auto at = [&](double ss) {
+    const double f = std::clamp(ss / Ltot, 0.0, 1.0) * (sh.size() - 1);
+    const int j = std::min(static_cast<int>(f), static_cast<int>(sh.size()) - 2);
+    const double w = f - j;
+    return V3((1 - w) * sh[j] + w * sh[j + 1]);
+  };
+  for (int d = 0; d < problem.num_disks(); ++d) {
+    Pose pz;
+    const double s = problem.stations[d];
+    pz.p = sh.size() >= 2 ? at(s) : V3(R0 * V3(0, 0, s));
+    const double h = 1e-3 * problem.stations.back();
+    V3 t = sh.size() >= 2 ? V3(at(s + h) - at(s - h)) : V3(R0.col(2));
+    if (d == problem.num_disks() - 1 && problem.end_effector_length == 0) t = vcm.tip.R.col(2);
+    t.normalize();
+    const V3 z = Rprev.col(2);
+    const V3 ax = z.cross(t);
+    const double ang = std::atan2(ax.norm(), z.dot(t));
+    pz.R = (ax.norm() > 1e-15 ? so3_exp(ax.normalized() * ang) : M3::Identity()) * Rprev;
+    Rprev = pz.R;
+    vdisks.push_back(pz);
+  }
+  return vdisks;
+}
+
+/// The Newton runs and continuation ramps of one solve_disk_problem, with their totals.
+struct DiskRuns {
+  const DiskProblem& problem;
+  const DiskOptions& options;
+  const Layout& lay;
+  double initial = -1;   ///< residual at the first start
+  double nr = INFINITY;  ///< residual of the last run that counts (the status uses it)
+  int iterations = 0, integrations = 0, jacobians = 0, steps_used = 0, rejected = 0;
+
+  /// Newton on Q from *xv (frames Fr); *iters its iterations; returns its final residual.
+  /// Every ramp state meets options.tolerance: looser intermediate states (1e-4) made the
+  /// secant predictor worse and doubled the rejected steps at 60-90 deg.
+  double run(const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it, int* iters) {
+    Newton nw{Q, lay, Fr, options, {}, {}};
+    make_scales(Q, lay, &nw.xs, &nw.rs);
+    double init;
+    const double res = solve_newton(nw, xv, &init, max_it);
+    if (initial < 0) initial = init;
+    iterations += nw.iterations;
+    integrations += nw.integrations;
+    jacobians += nw.jacobians;
+    *iters = nw.iterations;
+    return res;
+  }
+
+  /// Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
+  /// unloaded) to `problem` (t = 1): every step starts from the secant predictor of the last
+  /// two solutions; the step halves when Newton fails and doubles after a quick
+  /// convergence. Returns the t reached; xc holds the solution there.
+  double ramp(const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt) {
+    constexpr int kStepIterations = 10;
+    Eigen::VectorXd xprev = *xc, xg;
+    double t = 0, tprev = 0;
+    for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
+      const double tn = std::min(1.0, t + dt);
+      xg = t > 0 ? Eigen::VectorXd(*xc + (*xc - xprev) * ((tn - t) / (t - tprev))) : *xc;
+      int it = 0;
+      const double res = run(blend_problem(A, problem, tn), Fc, &xg,
+                             std::min(options.max_iterations, kStepIterations), &it);
+      if (res <= options.tolerance) {
+        xprev.swap(*xc);
+        xc->swap(xg);
+        tprev = t;
+        t = tn;
+        ++steps_used;
+        if (it <= 4) dt *= 2;
+        nr = res;
+      } else {
+        dt *= 0.5;
+        ++rejected;
+        if (t == 0) nr = res;
+      }
+    }
+    return t;
+  }
+};
+
+/// How solve_disk_problem's starts ended.
+struct DiskOutcome {
+  bool done = false;  ///< converged
+  DiskSolution::Start start = DiskSolution::Start::none;
+  double t_reached = 0;
+};
+
+/// 0. Warm start: Newton from the neighbouring solution, then continuation from its problem
+/// to this one. Its disk frames become the reference frames. On success x and F are set.
+void solve_from_warm(DiskRuns& runs, const DiskWarmStart& warm, Eigen::VectorXd* x, Frames* F,
+                     DiskOutcome* out) {
+  const DiskProblem& problem = runs.problem;
+  Frames Fw;
+  Fw.Rref.resize(problem.num_disks());
+  Eigen::VectorXd xw = warm.solution->x;
+  for (int d = 0; d < problem.num_disks(); ++d) {
+    Fw.Rref[d] = warm.solution->disks[d].R;
+    xw.segment<3>(runs.lay.disk_off + 6 * d + 3).setZero();
+  }
+  Eigen::VectorXd xv = xw;
+  int it = 0;
+  runs.nr = runs.run(problem, Fw, &xv, std::min(runs.options.max_iterations, 8), &it);
+  DiskSolution::Start start = DiskSolution::Start::warm;
+  if (!(runs.nr <= runs.options.tolerance)) {
+    xv = xw;
+    if (runs.ramp(warm.problem, Fw, &xv, 0.5) < 1) {
+      out->t_reached = 0;  // fall back to the cold paths
+      return;
+    }
+    start = DiskSolution::Start::warm_continuation;
+  }
+  *x = xv;
+  *F = Fw;
+  out->done = true;
+  out->start = start;
+}
+
+/// 2. Continuation in actuation and loads together, from the straight unloaded state:
+/// t = 0 .. 1 scales every rod displacement and external load. Sets x and F to the last
+/// converged state of the ramp unless it made no step and the VCM start stands.
+void solve_by_continuation(DiskRuns& runs, bool use_vcm, Eigen::VectorXd* x, Frames* F,
+                           DiskOutcome* out) {
+  Frames Fc;
+  Eigen::VectorXd xc;
+  initial_guess(runs.problem, runs.lay, nullptr, {}, &Fc, &xc);
+  const double t = runs.ramp(nullptr, Fc, &xc, 0.25);
+  out->t_reached = t;
+  if (t >= 1 || t > 0 || !use_vcm) {
+    *x = xc;
+    *F = Fc;
+    out->start = DiskSolution::Start::straight_continuation;
+    out->done = t >= 1;
+    if (!out->done) runs.nr = INFINITY;  // reported with its status
+  }
+}
+
+/// Status and message of a disk solve.
+void summarize(const DiskRuns& runs, const DiskOutcome& o, int unknowns, SolveSummary* sum) {
+  using Start = DiskSolution::Start;
+  std::ostringstream msg;
+  if (o.done) {
+    sum->status = SolveStatus::converged;
+    msg << "converged: |r|/scale = " << runs.nr << " <= " << runs.options.tolerance << " after "
+        << runs.iterations << " Newton iterations (";
+    if (o.start == Start::vcm)
+      msg << "from the VCM shape";
+    else if (o.start == Start::warm)
+      msg << "from the warm start";
+    else
+      msg << (o.start == Start::warm_continuation ? "warm start, " : "") << runs.steps_used
+          << " continuation step" << (runs.steps_used > 1 ? "s" : "") << ", " << runs.rejected
+          << " rejected";
+    msg << ", " << unknowns << " unknowns)";
+  } else if (o.t_reached > 0 || std::isfinite(runs.nr)) {
+    sum->status = SolveStatus::max_iterations;
+    msg << "not converged: the actuation/load ramp stopped at t = " << o.t_reached << " ("
+        << runs.steps_used << " steps accepted, " << runs.rejected << " rejected, "
+        << runs.options.max_continuation_steps << " allowed) after " << runs.iterations
+        << " Newton iterations";
+  } else {
+    sum->status = SolveStatus::diverged;
+    msg << "diverged: non-finite residual";
+  }
+  sum->message = msg.str();
+}
+
+/// The scaled residual r ./ rs at x (frames F).
+Eigen::VectorXd scaled_residual(const DiskProblem& problem, const Layout& lay, const Frames& F,
+                                const Eigen::VectorXd& x) {
+  Eigen::VectorXd xs, rs;
+  make_scales(problem, lay, &xs, &rs);
+  std::vector<RodTrace> T(problem.rods.size());
+  for (std::size_t r = 0; r < problem.rods.size(); ++r)
+    trace_rod(problem, lay, static_cast<int>(r), x, false, &T[r]);
+  Eigen::VectorXd res;
+  assemble(problem, lay, F, x, T, &res);
+  return res.cwiseQuotient(rs);
+}
+
+}  // namespace
+
 DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& options,
                                 const FkSolution* vcm_guess,
                                 const std::vector<double>& shape_samples,
@@ -781,198 +996,39 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   S.unknowns = lay.n;
   if (warm && warm_start_compatible(problem, *warm) && warm->solution->x.size() != lay.n)
     warm = nullptr;  // solved with other solver options (RK4 grid does not matter, size does)
-  std::vector<Pose> vdisks;
   const bool use_vcm = vcm_guess && vcm_guess->summary.ok();
-  if (use_vcm) {
-    // Disk poses from the VCM shape: positions at the stations, frames transported.
-    const double Ltot = problem.stations.back() + problem.end_effector_length;
-    const M3 R0 = rot_z_angle_axis(problem.base_rotation);
-    M3 Rprev = R0;
-    for (int d = 0; d < problem.num_disks(); ++d) {
-      Pose pz;
-      const double s = problem.stations[d];
-      // positions: interpolate the VCM shape (assumed sampled densely and uniformly)
-      const auto& sh = vcm_guess->shape;
-      auto at = [&](double ss) {
-        const double f = std::clamp(ss / Ltot, 0.0, 1.0) * (sh.size() - 1);
-        const int j = std::min(static_cast<int>(f), static_cast<int>(sh.size()) - 2);
-        const double w = f - j;
-        return V3((1 - w) * sh[j] + w * sh[j + 1]);
-      };
-      pz.p = sh.size() >= 2 ? at(s) : V3(R0 * V3(0, 0, s));
-      const double h = 1e-3 * problem.stations.back();
-      V3 t = sh.size() >= 2 ? V3(at(s + h) - at(s - h)) : V3(R0.col(2));
-      if (d == problem.num_disks() - 1 && problem.end_effector_length == 0) t = vcm_guess->tip.R.col(2);
-      t.normalize();
-      const V3 z = Rprev.col(2);
-      const V3 ax = z.cross(t);
-      const double ang = std::atan2(ax.norm(), z.dot(t));
-      pz.R = (ax.norm() > 1e-15 ? so3_exp(ax.normalized() * ang) : M3::Identity()) * Rprev;
-      Rprev = pz.R;
-      vdisks.push_back(pz);
-    }
-  }
+  const std::vector<Pose> vdisks = use_vcm ? vcm_disk_poses(problem, *vcm_guess) : std::vector<Pose>{};
   Frames F;
   Eigen::VectorXd x;
   initial_guess(problem, lay, use_vcm ? vcm_guess : nullptr, vdisks, &F, &x);
-  double initial = -1, nr = INFINITY, t_reached = 0;
-  int total_iter = 0, total_int = 0, total_jac = 0, steps_used = 0, rejected = 0;
-  // Every ramp state meets options.tolerance: looser intermediate states (1e-4) made the
-  // secant predictor worse and doubled the rejected steps at 60-90 deg.
-  auto run = [&](const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it,
-                 int* iters, const DiskOptions& o) {
-    Newton nw{Q, lay, Fr, o, {}, {}};
-    make_scales(Q, lay, &nw.xs, &nw.rs);
-    double init;
-    const double res = nw.solve(xv, &init, max_it);
-    if (initial < 0) initial = init;
-    total_iter += nw.iterations;
-    total_int += nw.integrations;
-    total_jac += nw.jacobians;
-    *iters = nw.iterations;
-    return res;
-  };
-  using Start = DiskSolution::Start;
-  bool done = false;
-  Start start = Start::none;
-  // Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
-  // unloaded) to `problem` (t = 1): every step starts from the secant predictor of the last
-  // two solutions; the step halves when Newton fails and doubles after a quick
-  // convergence. Returns the t reached; xc holds the solution there.
-  auto ramp = [&](const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt,
-                  int* steps_used, int* rejected) {
-    constexpr int kStepIterations = 10;
-    Eigen::VectorXd xprev = *xc, xg;
-    double t = 0, tprev = 0;
-    for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
-      const double tn = std::min(1.0, t + dt);
-      xg = t > 0 ? Eigen::VectorXd(*xc + (*xc - xprev) * ((tn - t) / (t - tprev))) : *xc;
-      int it = 0;
-      const double res = run(blend_problem(A, problem, tn), Fc, &xg,
-                             std::min(options.max_iterations, kStepIterations), &it, options);
-      if (res <= options.tolerance) {
-        xprev.swap(*xc);
-        xc->swap(xg);
-        tprev = t;
-        t = tn;
-        ++*steps_used;
-        if (it <= 4) dt *= 2;
-        nr = res;
-      } else {
-        dt *= 0.5;
-        ++*rejected;
-        if (t == 0) nr = res;
-      }
-    }
-    return t;
-  };
-  if (warm && warm_start_compatible(problem, *warm)) {
-    // 0. Warm start: Newton from the neighbouring solution, then continuation from its
-    // problem to this one. Its disk frames become the reference frames.
-    Frames Fw;
-    Fw.Rref.resize(problem.num_disks());
-    Eigen::VectorXd xw = warm->solution->x;
-    for (int d = 0; d < problem.num_disks(); ++d) {
-      Fw.Rref[d] = warm->solution->disks[d].R;
-      xw.segment<3>(lay.disk_off + 6 * d + 3).setZero();
-    }
-    Eigen::VectorXd xv = xw;
-    int it = 0;
-    nr = run(problem, Fw, &xv, std::min(options.max_iterations, 8), &it, options);
-    if (nr <= options.tolerance) {
-      x = xv;
-      F = Fw;
-      done = true;
-      start = Start::warm;
-    } else {
-      xv = xw;
-      const double t = ramp(warm->problem, Fw, &xv, 0.5, &steps_used, &rejected);
-      if (t >= 1) {
-        x = xv;
-        F = Fw;
-        done = true;
-        start = Start::warm_continuation;
-      } else {
-        t_reached = 0;  // fall back to the cold paths below
-      }
-    }
-  }
-  if (!done && use_vcm) {
+  DiskRuns runs{problem, options, lay};
+  DiskOutcome out;
+  if (warm && warm_start_compatible(problem, *warm)) solve_from_warm(runs, *warm, &x, &F, &out);
+  if (!out.done && use_vcm) {
     // 1. Newton from the VCM shape: enough for small bends and loads.
     Eigen::VectorXd xv = x;
     int it = 0;
-    nr = run(problem, F, &xv, std::min(options.max_iterations, 8), &it, options);
-    if (nr <= options.tolerance) {
+    runs.nr = runs.run(problem, F, &xv, std::min(options.max_iterations, 8), &it);
+    if (runs.nr <= options.tolerance) {
       x = xv;
-      done = true;
-      start = Start::vcm;
-      t_reached = 1;
+      out.done = true;
+      out.start = DiskSolution::Start::vcm;
+      out.t_reached = 1;
     }
   }
-  if (!done) {
-    // 2. Continuation in actuation and loads together, from the straight unloaded state:
-    // t = 0 .. 1 scales every rod displacement and external load.
-    Frames Fc;
-    Eigen::VectorXd xc;
-    initial_guess(problem, lay, nullptr, {}, &Fc, &xc);
-    const double t = ramp(nullptr, Fc, &xc, 0.25, &steps_used, &rejected);
-    t_reached = t;
-    if (t >= 1) {
-      x = xc;
-      F = Fc;
-      done = true;
-      start = Start::straight_continuation;
-    } else if (t > 0 || !use_vcm) {
-      x = xc;  // the last converged state of the ramp, reported with its status
-      F = Fc;
-      nr = INFINITY;
-      start = Start::straight_continuation;
-    }
-  }
-  S.start = start;
-  S.continuation_steps = steps_used;
-  S.summary.iterations = total_iter;
-  S.summary.integrations = total_int;
-  S.summary.jacobian_evaluations = total_jac;
-  S.summary.initial_residual = initial;
-  S.summary.residual = nr;
-  std::ostringstream msg;
-  if (done) {
-    S.summary.status = SolveStatus::converged;
-    msg << "converged: |r|/scale = " << nr << " <= " << options.tolerance << " after "
-        << total_iter << " Newton iterations (";
-    if (start == Start::vcm)
-      msg << "from the VCM shape";
-    else if (start == Start::warm)
-      msg << "from the warm start";
-    else
-      msg << (start == Start::warm_continuation ? "warm start, " : "") << steps_used << " continuation step" << (steps_used > 1 ? "s" : "") << ", "
-          << rejected << " rejected";
-    msg << ", " << lay.n << " unknowns)";
-  } else if (t_reached > 0 || std::isfinite(nr)) {
-    S.summary.status = SolveStatus::max_iterations;
-    msg << "not converged: the actuation/load ramp stopped at t = " << t_reached << " ("
-        << steps_used << " steps accepted, " << rejected << " rejected, "
-        << options.max_continuation_steps << " allowed) after " << total_iter
-        << " Newton iterations";
-  } else {
-    S.summary.status = SolveStatus::diverged;
-    msg << "diverged: non-finite residual";
-  }
-  S.summary.message = msg.str();
+  if (!out.done) solve_by_continuation(runs, use_vcm, &x, &F, &out);
+  S.start = out.start;
+  S.continuation_steps = runs.steps_used;
+  S.summary.iterations = runs.iterations;
+  S.summary.integrations = runs.integrations;
+  S.summary.jacobian_evaluations = runs.jacobians;
+  S.summary.initial_residual = runs.initial;
+  S.summary.residual = runs.nr;
+  summarize(runs, out, lay.n, &S.summary);
   fill_solution(problem, lay, F, x, shape_samples, &S);
   S.x = x;
-  {
-    Eigen::VectorXd xs, rs;
-    make_scales(problem, lay, &xs, &rs);
-    std::vector<RodTrace> T(problem.rods.size());
-    for (std::size_t r = 0; r < problem.rods.size(); ++r)
-      trace_rod(problem, lay, static_cast<int>(r), x, false, &T[r]);
-    Eigen::VectorXd res;
-    assemble(problem, lay, F, x, T, &res);
-    S.residual = res.cwiseQuotient(rs);
-    if (!done) S.summary.residual = S.residual.lpNorm<Eigen::Infinity>();
-  }
+  S.residual = scaled_residual(problem, lay, F, x);
+  if (!out.done) S.summary.residual = S.residual.lpNorm<Eigen::Infinity>();
   return S;
 }
 
