@@ -117,8 +117,12 @@ struct RodState {
 
 /// Cosserat rod (paper eq. 1-3) with the linear law v = K_E^-1 R^T n + e3,
 /// u = K_B^-1 R^T m. Templated so that Dual numbers give the exact derivative of RK4.
+/// Flattened (everything it calls inlined): it is the hot kernel of the disk model, and
+/// GCC's inliner, whose budget is unit-wide, otherwise may leave Eigen's Dual<8> sum
+/// functor out of line depending on the rest of this file (2x slower solves). Inlining
+/// does not change the floating-point operations.
 template <class T>
-inline void rod_rhs(const DiskRod& rod, const RodState<T>& y, RodState<T>* dy, double* uz,
+[[gnu::flatten]] inline void rod_rhs(const DiskRod& rod, const RodState<T>& y, RodState<T>* dy, double* uz,
                     double* uz_now = nullptr) {
   const Vec3<T>& n = y.n;
   const Vec3<T> nb = y.R.transpose() * n, mb = y.R.transpose() * y.m;
