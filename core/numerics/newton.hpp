@@ -1,7 +1,8 @@
 // The nonlinear-equation drivers of core: one per algorithm, each over a small problem
 // concept documented at the driver. Dense Eigen linear algebra; the problems own the
 // residual, the Jacobian, the scaling, the counters and the messages; the drivers own the
-// iteration. Every solver of core iterates through one of these three:
+// iteration. The FK, both VC IK methods, the CC IK, the lumped rod and the disk model
+// iterate through these three:
 //
 //  * levenberg_marquardt: Levenberg-Marquardt with Nielsen's damping update (or plain
 //    Newton). Policies (LmSettings): damping relative to max diag(J^T J) or absolute,
@@ -24,7 +25,9 @@
 //
 // The ports of the FK, the disk model and the CC two-arc Newton onto these drivers kept
 // every floating-point operation in its order: the outputs are bit-identical to their
-// former private loops (tests/newton_test.cpp tests the drivers themselves).
+// former private loops (tests/newton_test.cpp tests the drivers themselves). Not on a
+// driver: the lumped rod's outer iteration on the tip couple (core/reference/lumped_rod.cpp,
+// plain Newton steps from the compliance, each one a full inner solve).
 #pragma once
 
 #include <Eigen/Dense>
