@@ -2,7 +2,7 @@
 # Installs what is missing, builds, and runs the whole test suite (ctest: the GoogleTest
 # suites and, label python, the pytest suite of the Python package on /usr/bin/python3),
 # then the MPI build's tests (ctest -L mpi in ./build-mpi).
-# With VCMAP_SANITIZE=1 (as CI runs it, .ci/run) it then runs the sanitizer stage
+# Then (unless VCMAP_SANITIZE=0) it runs the sanitizer stage
 # (scripts/sanitize.sh: the quick suites under ASan + UBSan, clang, ./build-asan) and the
 # fuzz stage (scripts/fuzz.sh: each libFuzzer target for VCMAP_FUZZ_SECONDS, default 20).
 # Every stage prints its wall time ("time: STAGE N s").
@@ -30,7 +30,7 @@ mpi_build() {
 }
 stage mpi-build mpi_build
 stage mpi-tests ctest --test-dir build-mpi -L mpi --output-on-failure
-if [ "${VCMAP_SANITIZE:-0}" = "1" ]; then
+if [ "${VCMAP_SANITIZE:-1}" = "1" ]; then
   stage sanitize-build bash scripts/sanitize.sh --build-only
   stage sanitize-tests bash scripts/sanitize.sh --run-only
   stage fuzz bash scripts/fuzz.sh all "${VCMAP_FUZZ_SECONDS:-20}"
