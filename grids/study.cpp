@@ -13,7 +13,7 @@
 #include "core/model/config.hpp"
 #include "core/model/limits.hpp"
 #include "grids/axis_checks.hpp"
-#include "grids/disk_study.hpp"
+#include "grids/study_internal.hpp"
 #include "grids/reserved_names.hpp"
 #include "vcmap/default_study.hpp"
 #include "vcmap/embedded.hpp"

@@ -5,8 +5,9 @@ Parses the `#include "..."` lines of every .hpp/.cpp under core/ grids/ outputs/
 analyzer/ (or the folders given as arguments) and checks two graphs:
 
 * files: a.hpp -> b.hpp when a.hpp includes b.hpp;
-* modules: a header and its source are one module (core/solvers/ik.hpp + core/solvers/ik.cpp = core/ik),
-  with an edge when any file of one includes a file of the other. A cycle here means two
+* modules: a header and its source are one module (core/solvers/ik.hpp + core/solvers/ik.cpp =
+  core/solvers/ik), and so are its private headers M_internal.hpp and M_impl.hpp (the
+  parts of one component split over several files), with an edge when any file of one includes a file of the other. A cycle here means two
   components need each other (e.g. ik.cpp includes cc_ik.hpp, which includes ik.hpp),
   even when no header includes itself.
 
@@ -39,11 +40,19 @@ def scan(root, folders):
     return files
 
 
+PRIVATE_SUFFIXES = ("_internal", "_impl")  # M_internal.hpp, M_impl.hpp belong to module M
+
+
 def module_of(path):
+    stem = path
     for ext in (".hpp.in", ".hpp", ".cpp", ".h"):
         if path.endswith(ext):
-            return path[: -len(ext)]
-    return path
+            stem = path[: -len(ext)]
+            break
+    for suffix in PRIVATE_SUFFIXES:
+        if stem.endswith(suffix):
+            return stem[: -len(suffix)]
+    return stem
 
 
 def cycles(graph):

@@ -18,7 +18,7 @@ if(VCMAP_FUZZ)
   # build tree (scripts/sanitize.sh) is not slowed down by coverage callbacks.
   set(VCMAP_FUZZ_INSTRUMENTED
       core/model/units.cpp core/model/config.cpp core/model/robot.cpp core/model/conditions.cpp
-      core/model/targets_csv.cpp grids/study.cpp grids/parameters.cpp grids/disk_study.cpp)
+      core/model/targets_csv.cpp grids/study.cpp grids/parameters.cpp grids/study_disks.cpp)
   foreach(src ${VCMAP_FUZZ_INSTRUMENTED})
     string(REGEX REPLACE "/.*" "" top ${src})  # the folder whose CMakeLists adds it
     set_source_files_properties(${CMAKE_SOURCE_DIR}/${src} DIRECTORY ${CMAKE_SOURCE_DIR}/${top}

@@ -1,4 +1,4 @@
-#include "grids/disk_study.hpp"
+#include "grids/study_internal.hpp"
 
 #include <cmath>
 #include <numbers>

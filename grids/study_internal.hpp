@@ -1,5 +1,5 @@
-// The parts of the study parser (grids/study.cpp) that only disk studies (kind: disks)
-// have: the built-in Fig. 8 robot, the `disk_model:` section, the disk outputs and the
+// Private to the study parser (grids/study.cpp; defined in grids/study_disks.cpp): the
+// parts that only disk studies (kind: disks) have: the built-in Fig. 8 robot, the `disk_model:` section, the disk outputs and the
 // checks of what the discrete-disk model cannot take. Errors are InputErrors
 // "FILE:LINE: key PATH: ..." like every other study error.
 #pragma once
