@@ -644,8 +644,13 @@ void check_overridden_conditions(const Study& s, const YamlNode& c, const std::v
       double value = 0;
       if (config && (p.target == Target::theta || p.target == Target::delta)) {
         key = p.target == Target::theta ? "theta" : "delta";
-        item = p.segment;
-        value = (p.target == Target::theta ? act.theta : act.delta)[p.segment];
+        const std::vector<double>& fixed = p.target == Target::theta ? act.theta : act.delta;
+        if (p.segment >= 0) {
+          item = p.segment;
+          value = fixed[p.segment];
+        } else {  // `theta` / `delta` of every segment: the first non-zero fixed value overridden
+          for (std::size_t i = 0; i < fixed.size() && value == 0; ++i) item = static_cast<int>(i), value = fixed[i];
+        }
       } else if (!config && p.target == Target::rod_displacement) {
         key = "rods";
         item = p.segment;
