@@ -164,9 +164,9 @@ TEST(InputRanges, ConditionOverriddenByAnAxisIsRefusedUnlessZero) {
                {"bad.yaml:1: key conditions.tip_force[1]", "tip_force_y"});
   // `theta` sweeps every segment (no segment index): any non-zero fixed theta is named;
   // this once read theta[-1] (found by UBSan in the sanitizer stage).
-  expect_error("conditions:\n  theta: [0, 45deg]\naxes:\n  - {param: theta, values: [0, 10deg]}\n",
-               {"bad.yaml:2: key conditions.theta[1]", "axis theta (line 4)"});
-  expect_ok("conditions:\n  theta: [0, 0]\naxes:\n  - {param: theta, values: [0, 10deg]}\n");
+  expect_error("conditions:\n  theta: [0, 45deg]\naxes:\n  - {param: theta, values: [0, 10deg], name: bend}\n",
+               {"bad.yaml:2: key conditions.theta[1]", "axis bend (line 4)"});
+  expect_ok("conditions:\n  theta: [0, 0]\naxes:\n  - {param: theta, values: [0, 10deg], name: bend}\n");
   // The placeholders of the shipped studies: a zero for the swept entry of a list.
   expect_ok("conditions:\n  theta: [0deg, 45deg]\n  delta: [0, 90deg]\naxes:\n  - {param: theta1, values: [0, 1]}\n"
             "  - {param: delta1, values: [0, 1]}\n");
