@@ -4,8 +4,6 @@
 // run through the study runner exactly as `vcmap run` runs it).
 #include <unistd.h>
 
-#include <yaml-cpp/yaml.h>
-
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -19,6 +17,7 @@
 #include "outputs/study_runner.hpp"
 #include "core/model/config.hpp"
 #include "core/reference/disk_model.hpp"
+#include "core/paper/disk_scenarios.hpp"
 #include "core/paper/fig8.hpp"
 #include "core/model/units.hpp"
 #include "grids/study.hpp"
@@ -104,88 +103,6 @@ int run_map(const DisksFlags& f, const std::string& command_line) {
   return run_study_as_run(study, r, command_line);
 }
 
-struct Case {
-  std::string name, description, paper;
-  std::vector<int> disks;
-  Conditions conditions;
-};
-
-std::vector<int> parse_disks(const std::string& text, int n) {
-  std::vector<int> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      std::size_t pos = 0;
-      const int k = std::stoi(item, &pos);
-      if (pos != item.size() || k < 1 || k > 1000) throw std::invalid_argument(item);
-      v.push_back(k);
-    } catch (const std::exception&) {
-      throw InputError("--disks: \"" + item + "\" is invalid: expected an integer from 1 to 1000");
-    }
-  }
-  if (v.size() == 1 && n > 1) v.assign(n, v[0]);
-  if (static_cast<int>(v.size()) != n)
-    throw InputError("--disks: " + std::to_string(v.size()) + " values for " + std::to_string(n) +
-                     " segments");
-  return v;
-}
-
-/// Scenario file: robot (optional path, relative to the file; default the Fig. 8 robot)
-/// and a list `scenarios` of {name, description, paper, disks, theta, delta, tip_force,
-/// tip_moment} (angles and loads with unit suffixes).
-std::vector<Case> load_scenarios(const std::string& path, RobotSpec* spec) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw InputError(path + ": " + e.what());
-  }
-  *spec = fig8_robot_spec();
-  if (root["robot"]) {
-    std::filesystem::path rp(root["robot"].as<std::string>());
-    if (rp.is_relative()) rp = std::filesystem::path(path).parent_path() / rp;
-    *spec = load_robot_file(rp.string());
-  }
-  const int n = static_cast<int>(spec->segments.size());
-  if (!root["scenarios"] || !root["scenarios"].IsSequence())
-    throw InputError(path + ": key scenarios: expected a list");
-  std::vector<Case> out;
-  int idx = 0;
-  for (const YAML::Node& s : root["scenarios"]) {
-    const std::string where = path + ": scenarios[" + std::to_string(idx++) + "]";
-    for (const auto& kv : s) {
-      const std::string k = kv.first.as<std::string>();
-      if (k != "name" && k != "description" && k != "paper" && k != "disks" && k != "theta" &&
-          k != "delta" && k != "tip_force" && k != "tip_moment")
-        throw InputError(where + ": unknown key " + k);
-    }
-    Case c;
-    c.name = s["name"] ? s["name"].as<std::string>() : "scenario" + std::to_string(idx);
-    if (s["description"]) c.description = s["description"].as<std::string>();
-    if (s["paper"]) c.paper = s["paper"].as<std::string>();
-    if (!s["disks"]) throw InputError(where + ": key disks is required");
-    c.disks = parse_disks(s["disks"].as<std::string>(), n);
-    auto list = [&](const char* key, Dimension dim) {
-      if (!s[key]) return std::vector<double>(n, 0.0);
-      const auto v = parse_quantity_list(s[key].as<std::string>(), dim, where + ": key " + key);
-      if (static_cast<int>(v.size()) != n)
-        throw InputError(where + ": key " + key + ": expected " + std::to_string(n) + " values");
-      return v;
-    };
-    c.conditions.actuation = Actuation::configuration(list("theta", Dimension::angle),
-                                                      list("delta", Dimension::angle));
-    if (s["tip_force"])
-      c.conditions.loads.tip_force = parse_vec3(s["tip_force"].as<std::string>(), Dimension::force,
-                                                where + ": key tip_force");
-    if (s["tip_moment"])
-      c.conditions.loads.tip_moment = parse_vec3(s["tip_moment"].as<std::string>(),
-                                                 Dimension::moment, where + ": key tip_moment");
-    out.push_back(c);
-  }
-  return out;
-}
-
 nlohmann::json shape_json(const std::vector<Eigen::Vector3d>& v) {
   nlohmann::json a = nlohmann::json::array();
   for (const auto& p : v) a.push_back(to_json(p));
@@ -237,7 +154,7 @@ Runner register_disks(CLI::App& app) {
     }
     if (!f.output.empty()) throw InputError("-o is only used with --map");
     RobotSpec spec;
-    std::vector<Case> cases;
+    std::vector<DiskCase> cases;
     if (f.fig8 || !f.scenarios.empty()) {
       if (f.fig8 && !f.scenarios.empty()) throw InputError("--fig8 and --scenarios exclude each other");
       if (f.fig8) {
@@ -245,7 +162,9 @@ Runner register_disks(CLI::App& app) {
         for (const DiskScenario& s : fig8_scenarios())
           cases.push_back({s.name, s.description, s.paper, {s.disks}, s.conditions});
       } else {
-        cases = load_scenarios(f.scenarios, &spec);
+        DiskScenarioFile file = load_disk_scenarios(f.scenarios);
+        spec = std::move(file.robot);
+        cases = std::move(file.cases);
       }
     } else {
       spec = f.solve.robot.empty() ? load_robot("").spec() : load_robot_file(f.solve.robot);
@@ -253,9 +172,9 @@ Runner register_disks(CLI::App& app) {
     const Robot robot(spec);
     print_robot_warnings(robot);
     if (cases.empty()) {
-      Case c;
+      DiskCase c;
       c.name = "configuration";
-      c.disks = parse_disks(f.disks, robot.num_segments());
+      c.disks = parse_disk_counts(f.disks, robot.num_segments(), "--disks");
       c.conditions = conditions_from_flags(robot, f.solve);
       cases.push_back(c);
     }
@@ -270,7 +189,7 @@ Runner register_disks(CLI::App& app) {
     nlohmann::json jall = nlohmann::json::array();
     const double deg = 180.0 / std::numbers::pi;
     if (!f.solve.json) std::cout << "robot: " << spec.name << "\n";
-    for (const Case& cs : cases) {
+    for (const DiskCase& cs : cases) {
       DiskComparison cmp;
       std::string err;
       const auto t0 = std::chrono::steady_clock::now();

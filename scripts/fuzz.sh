@@ -5,7 +5,7 @@
 #   bash scripts/fuzz.sh study_yaml 600       # one target for 10 minutes (by hand)
 #   bash scripts/fuzz.sh all 300 -jobs=2      # extra arguments go to libFuzzer
 #
-# Targets: robot_yaml study_yaml disk_map targets_csv units (or all). The executables
+# Targets: robot_yaml study_yaml disk_map targets_csv units disk_scenarios (or all). The executables
 # live in the clang sanitizer tree (scripts/sanitize.sh builds it; this script builds
 # the missing targets there). Each target's corpus is build-asan/fuzz/TARGET/corpus,
 # seeded on every run from the shipped configs and tests/data and kept between runs, so
@@ -28,7 +28,7 @@ build=${VCMAP_FUZZ_BUILD:-build-asan}
 which=${1:-all}
 secs=${2:-20}
 shift $(( $# > 2 ? 2 : $# ))
-all=(robot_yaml study_yaml disk_map targets_csv units)
+all=(robot_yaml study_yaml disk_map targets_csv units disk_scenarios)
 if [ "$which" = "all" ]; then targets=("${all[@]}"); else targets=("$which"); fi
 for t in "${targets[@]}"; do
   [[ " ${all[*]} " == *" $t "* ]] || { echo "fuzz: unknown target '$t' (expected one of ${all[*]} or all)" >&2; exit 2; }
@@ -45,7 +45,7 @@ cmake --build "$build" -j"$(nproc 2>/dev/null || echo 2)" --target "${targets[@]
 seed() {
   local t=$1 dir=$2
   case "$t" in
-    robot_yaml|study_yaml|disk_map)
+    robot_yaml|study_yaml|disk_map|disk_scenarios)
       find configs tests/data -name '*.yaml' -exec cp -t "$dir" {} + ;;
     targets_csv)
       cp tests/data/targets/*.csv "$dir" ;;

@@ -56,7 +56,8 @@ TEST(FuzzReplay, ShippedConfigsAndTestDataPassEveryYamlTarget) {
   const auto data = files(kSource / "tests" / "data", ".yaml");
   yaml.insert(yaml.end(), data.begin(), data.end());
   ASSERT_GE(yaml.size(), 20u) << "the seed corpus is missing";
-  for (const Target t : {Target::robot_yaml, Target::study_yaml, Target::disk_map}) replay(t, yaml);
+  for (const Target t : {Target::robot_yaml, Target::study_yaml, Target::disk_map, Target::disk_scenarios})
+    replay(t, yaml);
 }
 
 TEST(FuzzReplay, TargetsCsvSeeds) {

@@ -6,6 +6,7 @@
 #include "core/model/config.hpp"
 #include "core/model/targets_csv.hpp"
 #include "core/model/units.hpp"
+#include "core/paper/disk_scenarios.hpp"
 #include "grids/study.hpp"
 
 namespace vcmap::fuzz {
@@ -17,6 +18,7 @@ namespace {
 const std::string kStudyBase = std::string(VCMAP_SOURCE_DIR) + "/configs/studies";
 const std::string kMapBase = std::string(VCMAP_SOURCE_DIR) + "/configs/disks";
 const std::string kMapSource = kMapBase + "/fuzz_map.yaml";
+const std::string kScenarioSource = kMapBase + "/fuzz_scenarios.yaml";
 
 void check(bool ok, const std::string& what) {
   if (!ok) throw Finding(what);
@@ -100,6 +102,28 @@ void disk_map(const std::string& input) {
   check(s.disk.options.IsValid(&err), "accepted disk options are invalid: " + err);
 }
 
+void disk_scenarios(const std::string& text) {
+  DiskScenarioFile f;
+  try {
+    f = parse_disk_scenarios_yaml(text, kScenarioSource);
+  } catch (const InputError& e) {
+    check_message(e, kScenarioSource);
+    return;
+  }
+  check(!f.cases.empty(), "a scenario file without scenarios was accepted");
+  const std::size_t n = f.robot.segments.size();
+  for (const DiskCase& c : f.cases) {
+    check(c.disks.size() == n, "disk counts per segment");
+    for (const int d : c.disks) check(d >= 1 && d <= 1000, "a disk count outside 1..1000");
+    const Actuation& a = c.conditions.actuation;
+    check(a.theta.size() == n && a.delta.size() == n, "theta/delta per segment");
+    check_finite(a.theta, "theta");
+    check_finite(a.delta, "delta");
+    check(c.conditions.loads.tip_force.allFinite() && c.conditions.loads.tip_moment.allFinite(),
+          "a non-finite tip load");
+  }
+}
+
 void targets_csv(const std::string& text) {
   const std::string source = "fuzz_targets.csv";
   std::istringstream in(text);
@@ -150,7 +174,7 @@ void units(const std::string& text) {
 
 const std::vector<Target>& all_targets() {
   static const std::vector<Target> all = {Target::robot_yaml, Target::study_yaml, Target::disk_map,
-                                          Target::targets_csv, Target::units};
+                                          Target::targets_csv, Target::units, Target::disk_scenarios};
   return all;
 }
 
@@ -161,6 +185,7 @@ std::string target_name(Target t) {
     case Target::disk_map: return "disk_map";
     case Target::targets_csv: return "targets_csv";
     case Target::units: return "units";
+    case Target::disk_scenarios: return "disk_scenarios";
   }
   return "?";
 }
@@ -173,6 +198,7 @@ void run_one(Target t, std::string_view data) {
     case Target::disk_map: return disk_map(text);
     case Target::targets_csv: return targets_csv(text);
     case Target::units: return units(text);
+    case Target::disk_scenarios: return disk_scenarios(text);
   }
 }
 

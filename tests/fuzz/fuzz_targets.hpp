@@ -24,6 +24,7 @@ enum class Target {
   disk_map,     ///< a disk study (kind: disks; the assumption map of `vcmap disks --map`)
   targets_csv,  ///< parse_targets_csv (`vcmap path --targets`): finite, rotations
   units,        ///< parse_quantity / parse_quantity_list in every dimension; format_exact
+  disk_scenarios,  ///< parse_disk_scenarios_yaml (`vcmap disks --scenarios`): counts, finite values
 };
 
 /// All targets, and their names ("robot_yaml", ...).
