@@ -14,6 +14,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "analyzer/stop_and_output.hpp"
 #include "analyzer/ik_flags.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/model/config.hpp"
@@ -92,10 +93,11 @@ Runner register_path(CLI::App& app) {
       po.height = quantity_in(f.paper_height, Dimension::length, "--paper-height", 1e-6, INFINITY);
       check_output_file(f.generate, "--generate-paper-path", f.targets, "--targets", f.force);
       const PaperPath p = make_paper_path(robot, ws, po, o);
-      std::ofstream out(f.generate);
-      if (!out) throw InputError("--generate-paper-path: cannot write \"" + f.generate + "\"");
+      TextOutput file(f.generate, "--generate-paper-path");
+      std::ostream& out = file.stream();
       out << "x,y,z\n";
       for (const Pose& t : p.targets) out << fmt17(t.p.x()) << "," << fmt17(t.p.y()) << "," << fmt17(t.p.z()) << "\n";
+      file.commit();
       std::cout << "wrote " << p.targets.size() << " targets to " << f.generate << " (height "
                 << p.height * 1e3 << " mm): " << p.message << "\n";
       return p.reachable ? kExitOk : kExitNotConverged;
@@ -106,8 +108,10 @@ Runner register_path(CLI::App& app) {
     bool has_rot = false;
     const std::vector<Pose> targets = read_targets(f.targets, &has_rot);
     IkConditions base = ik_conditions_from_flags(robot, f.ik);
-    std::ofstream out(f.output);
-    if (!out) throw InputError("-o: cannot write \"" + f.output + "\"");
+    // The CSV is written in full or not at all (an error or a signal leaves no half file).
+    StopSignals signals;
+    TextOutput file(f.output, "-o");
+    std::ostream& out = file.stream();
     const int n = robot.num_segments();
     out << "index,x,y,z,status,solve_us,iterations,integrations,method,feed,base_rotation";
     for (int i = 1; i <= n; ++i) out << ",theta_" << i;
@@ -129,6 +133,11 @@ Runner register_path(CLI::App& app) {
     double worst = 0, worst_rot = 0;
     long iterations = 0;
     for (std::size_t k = 0; k < targets.size(); ++k) {
+      if (StopSignals::stop_flag()) {
+        std::cerr << "vcmap: interrupted after " << k << " of " << targets.size() << " targets; nothing written to "
+                  << f.output << " (a path takes seconds: run it again)\n";
+        return 128 + StopSignals::signal_number();
+      }
       IkConditions c = base;
       c.target.p = targets[k].p;
       c.target.R = targets[k].R;
@@ -175,8 +184,9 @@ Runner register_path(CLI::App& app) {
         for (int j = 0; j < robot.segment(i).rods; ++j) out << "," << (a ? fmt17(s.rod_displacements[i][j]) : "");
       out << "," << (std::isfinite(pe) ? fmt17(pe) : "") << "," << (std::isfinite(re) ? fmt17(re) : "") << ","
           << cstat << "\n";
+      file.check();
     }
-    out.close();
+    file.commit();
     double mean = 0;
     for (double t : times) mean += t / times.size();
     const double mx = *std::max_element(times.begin(), times.end());

@@ -23,6 +23,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "analyzer/stop_and_output.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
 #include "outputs/study_runner.hpp"
@@ -32,50 +33,6 @@ namespace vcmap::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-volatile std::sig_atomic_t g_signal = 0;
-
-extern "C" void on_stop_signal(int sig) {
-  if (g_stop.load()) {
-    // Second signal: give up at once (the .partial is readable as of its last flush).
-    std::signal(sig, SIG_DFL);
-    std::raise(sig);
-    return;
-  }
-  g_signal = sig;
-  g_stop.store(true);
-}
-
-/// Installs the SIGINT/SIGTERM handlers for the lifetime of the object (the whole command:
-/// layout, resume copy, compute, finalise, sidecar). A signal ignored when the command
-/// started (SIGINT of a background job of a non-interactive shell, nohup) stays ignored.
-class SignalGuard {
- public:
-  SignalGuard() {
-    g_stop = false;
-    g_signal = 0;
-    install(SIGINT, &old_int_, &int_);
-    install(SIGTERM, &old_term_, &term_);
-  }
-  ~SignalGuard() {
-    if (int_) sigaction(SIGINT, &old_int_, nullptr);
-    if (term_) sigaction(SIGTERM, &old_term_, nullptr);
-  }
-
- private:
-  static void install(int sig, struct sigaction* old, bool* installed) {
-    sigaction(sig, nullptr, old);
-    if (old->sa_handler == SIG_IGN) return;
-    struct sigaction sa {};
-    sa.sa_handler = on_stop_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(sig, &sa, nullptr);
-    *installed = true;
-  }
-  struct sigaction old_int_ {}, old_term_ {};
-  bool int_ = false, term_ = false;
-};
 
 std::string duration_text(double s) {
   if (!std::isfinite(s) || s < 0) return "?";
@@ -231,7 +188,7 @@ void report_interrupted(const out::RunReport& r, int sig, const char* rate, cons
 int report_run(const out::RunReport& r, const RunFlags& f, const std::string& resume_cmd) {
   if (r.outcome == out::RunReport::Outcome::failed_elsewhere) return kExitInputError;
   const bool mpi = !r.distribution.empty();
-  const int sig = g_signal ? static_cast<int>(g_signal) : SIGINT;
+  const int sig = StopSignals::signal_number();
   if (!r.primary) return r.outcome == out::RunReport::Outcome::interrupted ? 128 + sig : kExitOk;
   char rate[96];
   std::snprintf(rate, sizeof rate, mpi ? "%.2f s, %.0f points/s" : "%.1f s, %.0f points/s", r.wall_seconds,
@@ -298,12 +255,12 @@ int run_loaded(const grid::Study& study, const RunFlags& f, const std::string& c
   o.flush_interval = f.flush_interval;
   o.command_line = command_line;
   o.distribution = f.distribution;
-  o.stop = &g_stop;
+  o.stop = &StopSignals::stop_flag();
   o.check_free_space = !f.no_space_check;
   CliObserver observer(f.quiet, f.progress_interval);
   out::RunReport report;
   try {
-    SignalGuard guard;
+    StopSignals guard;  // every phase: layout, resume copy, compute, finalise, sidecar
     report = out::run_study(study, output, o, &observer);
   } catch (const out::ResumeMismatch& e) {
     throw InputError("the study changed since the interrupted run; refusing to resume (" +

@@ -5,6 +5,7 @@
 #include "vcmap/version.hpp"
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "analyzer/stop_and_output.hpp"
 #include "core/model/robot.hpp"
 
 int main(int argc, char** argv) {
@@ -44,6 +45,9 @@ int main(int argc, char** argv) {
   } catch (const vcmap::InputError& e) {
     std::cerr << "vcmap: error: " << e.what() << "\n";
     return kExitInputError;
+  } catch (const vcmap::cli::WriteFailure& e) {
+    std::cerr << "vcmap: error: " << e.what() << "\n";
+    return kExitWriteError;
   } catch (const std::exception& e) {
     std::cerr << "vcmap: error: " << e.what() << "\n";
     return kExitInputError;

@@ -133,6 +133,38 @@ TEST(CliInputRanges, PathNeverReplacesItsInputAndOverwritesOnlyWithForce) {
   EXPECT_NE(r.out.find("does not exist: expected an existing folder"), std::string::npos) << r.out;
 }
 
+TEST(CliInputRanges, PathWritesItsCsvInFullOrNotAtAll) {
+  // A write error (here a file-size limit of 2 KiB with SIGXFSZ ignored: EFBIG, as a full
+  // disk gives ENOSPC) ends with exit 3 and a message naming the file and the errno; the
+  // file it was to replace is untouched and no partial file is left behind.
+  const Scratch s;
+  const std::string targets = s / "t.csv";
+  std::ofstream t(targets);
+  t << "x,y,z\n";
+  for (int k = 0; k < 40; ++k) t << 0.01 + 1e-4 * k << ",0,0.09\n";
+  t.close();
+  const std::string out = s / "solved.csv";
+  std::ofstream(out) << "keep\n";
+  const std::string limited = "ulimit -f 4 && trap '' XFSZ && exec " + std::string(VCMAP_EXE);
+  Result r = vcmap::cli_testing::run_combined(limited, "path --position-only --targets " + targets + " -o " + out +
+                                                           " --force");
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("-o " + out + ": writing failed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("File too large"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("nothing was written to " + out), std::string::npos) << r.out;
+  EXPECT_EQ(slurp(out), "keep\n");
+  EXPECT_FALSE(fs::exists(out + ".partial"));
+  // Without the limit the same command replaces the file with the whole CSV.
+  r = run("path --position-only --targets " + targets + " -o " + out + " --force");
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::ifstream in(out);
+  std::string line;
+  int lines = 0;
+  while (std::getline(in, line)) ++lines;
+  EXPECT_EQ(lines, 41);
+  EXPECT_FALSE(fs::exists(out + ".partial"));
+}
+
 TEST(CliInputRanges, UnevenRodsWarningReachesFkAndRun) {
   const Scratch s;
   // Three rods at 0, 90 and 180 deg: their positions do not sum to zero.
