@@ -655,8 +655,7 @@ void bind_batches(py::module_& m) {
          py::object tolerance, py::object threads, bool warm_start, int chunk_size, int samples) {
         SolveArgs a{theta, delta, rods, feed, base_rotation, tip_force, tip_moment, distributed_force,
                     distributed_moment, ring_force, ring_moment, steps, integrator, jacobian, tolerance};
-        const int t = given(threads) ? threads.cast<int>() : 0;
-        if (given(threads) && t < 1) throw InputError("threads: " + std::to_string(t) + ": expected >= 1 or None");
+        const int t = given(threads) ? integer_in(threads, "threads", 1, 1024) : 0;
         return fk_batch(robot, a, t, warm_start, chunk_size, samples);
       },
       py::arg("robot") = py::none(), py::kw_only(), py::arg("theta") = py::none(), py::arg("delta") = py::none(),
@@ -698,8 +697,7 @@ ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap
                     jacobian, tolerance};
         IkArgs k{target_position, target_rotation, target_frame, position_only, method,
                  position_tolerance, rotation_tolerance, max_feed, max_iterations, refine};
-        const int t = given(threads) ? threads.cast<int>() : 0;
-        if (given(threads) && t < 1) throw InputError("threads: " + std::to_string(t) + ": expected >= 1 or None");
+        const int t = given(threads) ? integer_in(threads, "threads", 1, 1024) : 0;
         return ik_batch(robot, a, k, t, warm_start, chunk_size);
       },
       py::arg("robot") = py::none(), py::kw_only(), py::arg("target_position") = py::none(),

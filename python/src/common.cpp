@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/model/config.hpp"
+#include "core/model/limits.hpp"
 
 namespace vcmap::py_bind {
 
@@ -51,6 +52,45 @@ double quantity(const py::handle& h, Dimension dim, const std::string& where) {
   const double v = PyFloat_AsDouble(f);
   Py_DECREF(f);
   return v;
+}
+
+double quantity_in(const py::handle& h, Dimension dim, const std::string& where, double lo, double hi) {
+  const double v = quantity(h, dim, where);
+  if (!(v >= lo && v <= hi)) {
+    std::ostringstream os;
+    const std::string unit = si_unit(dim);
+    os << where << ": " << text_of(h) << " is " << (std::isfinite(v) ? "out of range" : "not a finite number")
+       << ": expected a number from " << lo << " to " << hi << (unit.empty() ? "" : " " + unit);
+    throw InputError(os.str());
+  }
+  return v;
+}
+
+int integer_in(const py::handle& h, const std::string& where, long long lo, long long hi) {
+  const std::string expected = "expected an integer from " + std::to_string(lo) + " to " + std::to_string(hi);
+  if (!h || py::isinstance<py::bool_>(h) || is_text(h) || is_sequence(h))
+    throw InputError(where + ": " + text_of(h) + " is not an integer: " + expected);
+  PyObject* index = PyNumber_Index(h.ptr());  // int and NumPy integers
+  if (index == nullptr) {
+    PyErr_Clear();
+    PyObject* f = PyNumber_Float(h.ptr());
+    if (f == nullptr) {
+      PyErr_Clear();
+      throw InputError(where + ": a " + type_name(h) + " is not an integer: " + expected);
+    }
+    const double d = PyFloat_AsDouble(f);
+    Py_DECREF(f);
+    if (!std::isfinite(d) || d != std::floor(d))
+      throw InputError(where + ": " + text_of(h) + " is not an integer: " + expected);
+    if (d < static_cast<double>(lo) || d > static_cast<double>(hi))
+      throw InputError(where + ": " + text_of(h) + " is out of range: " + expected);
+    return static_cast<int>(d);
+  }
+  int overflow = 0;
+  const long long v = PyLong_AsLongLongAndOverflow(index, &overflow);
+  Py_DECREF(index);
+  if (overflow != 0 || v < lo || v > hi) throw InputError(where + ": " + text_of(h) + " is out of range: " + expected);
+  return static_cast<int>(v);
 }
 
 std::vector<double> quantity_list(const py::handle& h, Dimension dim, const std::string& where) {
@@ -181,14 +221,16 @@ FkOptions options_from_args(const SolveArgs& a) {
     if (s == "euler") o.integrator = Integrator::euler;
     else if (s != "rk4") throw InputError("integrator \"" + s + "\": expected rk4 or euler");
   }
-  if (given(a.steps)) o.steps_per_region = a.steps.cast<int>();
+  if (given(a.steps)) o.steps_per_region = integer_in(a.steps, "steps", 1, limits::kMaxStepsPerRegion);
   if (given(a.jacobian)) {
     const std::string s = py::str(a.jacobian).cast<std::string>();
     if (s == "fd") o.jacobian = JacobianMethod::forward_difference;
     else if (s == "cd") o.jacobian = JacobianMethod::central_difference;
     else if (s != "ad") throw InputError("jacobian \"" + s + "\": expected ad, fd or cd");
   }
-  if (given(a.tolerance)) o.tolerance = quantity(a.tolerance, Dimension::dimensionless, "tolerance");
+  if (given(a.tolerance))
+    o.tolerance = quantity_in(a.tolerance, Dimension::dimensionless, "tolerance", limits::kMinTolerance,
+                              limits::kMaxTolerance);
   std::string err;
   if (!o.IsValid(&err)) throw InputError("solver options: " + err);
   return o;

@@ -49,6 +49,12 @@ inline bool given(const py::handle& h) { return h && !h.is_none(); }
 /// One quantity: a Python number in SI, or a string with a unit suffix ("30deg").
 /// Throws InputError naming `where`.
 double quantity(const py::handle& h, Dimension dim, const std::string& where);
+/// A quantity within [lo, hi] (README "Accepted ranges of numbers"); NaN, infinities and
+/// values outside are refused naming `where`, the value and the range.
+double quantity_in(const py::handle& h, Dimension dim, const std::string& where, double lo, double hi);
+/// An integer within [lo, hi]: a Python or NumPy integer, or a float with no fraction;
+/// bools, fractions and values outside (however large) are refused naming `where`.
+int integer_in(const py::handle& h, const std::string& where, long long lo, long long hi);
 /// A list of quantities: a string "30deg,45deg" (parse_quantity_list), a sequence or
 /// 1-D array of numbers / strings, or a single number (a one-item list).
 std::vector<double> quantity_list(const py::handle& h, Dimension dim, const std::string& where);

@@ -3,8 +3,10 @@
 // cmd_disks.cpp) and returns the values of its --json output as attributes.
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include "common.hpp"
+#include "core/model/limits.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/solvers/cc_ik.hpp"
 #include "core/reference/disk_model.hpp"
@@ -358,13 +360,15 @@ IkOptions ik_options_from_args(const SolveArgs& a, const IkArgs& k) {
   else if (m == "dls") o.method = IkMethod::damped_least_squares;
   else if (m != "auto") throw InputError("method \"" + m + "\": expected auto, tip-to-base or dls");
   if (given(k.position_tolerance)) {
-    o.position_tolerance = quantity(k.position_tolerance, Dimension::length, "position_tolerance");
+    o.position_tolerance =
+        quantity_in(k.position_tolerance, Dimension::length, "position_tolerance", limits::kMinTolerance, 1.0);
   }
   if (given(k.rotation_tolerance)) {
-    o.rotation_tolerance = quantity(k.rotation_tolerance, Dimension::angle, "rotation_tolerance");
+    o.rotation_tolerance = quantity_in(k.rotation_tolerance, Dimension::angle, "rotation_tolerance",
+                                       limits::kMinTolerance, std::numbers::pi);
   }
-  if (given(k.max_feed)) o.max_feed = quantity(k.max_feed, Dimension::length, "max_feed");
-  if (given(k.max_iterations)) o.max_iterations = k.max_iterations.cast<int>();
+  if (given(k.max_feed)) o.max_feed = quantity_in(k.max_feed, Dimension::length, "max_feed", 0.0, INFINITY);
+  if (given(k.max_iterations)) o.max_iterations = integer_in(k.max_iterations, "max_iterations", 1, limits::kMaxIterations);
   o.refine = !given(k.refine) || k.refine.cast<bool>();
   std::string err;
   if (!o.IsValid(&err)) throw InputError("IK options: " + err);

@@ -146,13 +146,12 @@ py::dict run_study_py(const py::object& study_arg, const py::object& out_arg, co
   if (!b) throw InputError("run_study: backend \"" + backend + "\": expected tbb or openmp");
   if (resume && force) throw InputError("run_study: resume=True and force=True exclude each other");
   if (deflate < 0 || deflate > 9) throw InputError("run_study: deflate " + std::to_string(deflate) + ": expected 0..9");
-  if (!(flush_interval >= 0)) throw InputError("run_study: flush_interval must be >= 0 [s]");
+  if (!(flush_interval >= 0 && flush_interval <= 3600))
+    throw InputError("run_study: flush_interval " + text_of(py::float_(flush_interval)) +
+                     ": expected a number of seconds from 0 to 3600 (as vcmap run --flush-interval)");
   int nthreads = 0;
   if (given(threads)) {
-    nthreads = threads.cast<int>();
-    if (nthreads < 1 || nthreads > 1024) {
-      throw InputError("run_study: threads " + std::to_string(nthreads) + ": expected 1..1024 or None (all cores)");
-    }
+    nthreads = integer_in(threads, "run_study: threads", 1, 1024);
   }
   if (!progress.is_none() && !PyCallable_Check(progress.ptr())) {
     throw py::type_error("run_study: progress must be True, False, None or a callable taking a dict");

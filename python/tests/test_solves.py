@@ -89,7 +89,7 @@ def test_input_errors(paper):
         vcmap.fk(paper, theta=[0, 0], rods=[[0] * 4, [0] * 4])
     with pytest.raises(ValueError, match="integrator"):
         vcmap.fk(paper, integrator="rk45")
-    with pytest.raises(ValueError, match="solver options"):
+    with pytest.raises(ValueError, match="steps: 0 is out of range: expected an integer from 1 to 100000"):
         vcmap.fk(paper, steps=0)
     with pytest.raises(ValueError):
         vcmap.fk(paper, tip_force=[0, float("nan"), 0])
@@ -109,8 +109,40 @@ def test_input_error_messages_equal_cli(paper, cli):
         assert str(e.value).replace(key, flag, 1) in p.stderr, (p.stderr, str(e.value))
 
 
+def test_numbers_outside_the_accepted_ranges_are_refused(paper):
+    """The ranges of README "Accepted ranges of numbers", as the CLI flags apply them."""
+    bad_fk = [
+        (dict(tolerance=float("nan")), "tolerance: nan is not a finite number: expected a number from 1e-15 to 0.01"),
+        (dict(tolerance=0), "tolerance: 0 is out of range"),
+        (dict(tolerance=1.0), "tolerance: 1.0 is out of range"),
+        (dict(steps=10_000_000), "steps: 10000000 is out of range: expected an integer from 1 to 100000"),
+        (dict(steps=2**80), "steps: .* is out of range"),
+        (dict(steps=2.5), "steps: 2.5 is not an integer"),
+        (dict(steps=True), "steps: True is not an integer"),
+        (dict(steps="16"), "steps: 16 is not an integer"),
+    ]
+    for kwargs, message in bad_fk:
+        with pytest.raises(ValueError, match=message):
+            vcmap.fk(paper, **kwargs)
+    target = dict(target_position=[0.01, 0, 0.09], position_only=True)
+    bad_ik = [
+        (dict(position_tolerance=0), "position_tolerance: 0 is out of range: expected a number from 1e-15 to 1 m"),
+        (dict(position_tolerance="inf m"), "position_tolerance: \"inf m\" is not a finite number"),
+        (dict(rotation_tolerance="4rad"), "rotation_tolerance: 4rad is out of range"),
+        (dict(max_feed="-1mm"), "max_feed: -1mm is out of range"),
+        (dict(max_iterations=0), "max_iterations: 0 is out of range: expected an integer from 1 to 100000"),
+        (dict(max_iterations=10**6), "max_iterations: 1000000 is out of range"),
+    ]
+    for kwargs, message in bad_ik:
+        with pytest.raises(ValueError, match=message):
+            vcmap.ik(paper, **target, **kwargs)
+    # The bounds themselves and NumPy integers pass.
+    assert vcmap.fk(paper, steps=np.int64(16), tolerance=1e-2).converged
+    assert vcmap.ik(paper, **target, max_iterations=np.int32(100_000), position_tolerance="1e-15 m").status
+
+
 def test_not_converged_is_a_status(paper):
-    r = vcmap.fk(paper, theta=[1.0, 0.5], tolerance=1e-300)
+    r = vcmap.fk(paper, theta=[1.0, 0.5], tip_force=[0, 50, 0])  # 50 N: far past what the rods take
     assert r.status in ("max_iterations", "diverged")
     assert not r.converged
     assert np.isnan(r.tip_position).all() and math.isnan(r.discrepancy_position)
