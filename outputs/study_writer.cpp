@@ -243,6 +243,9 @@ void StudyWriter::Impl::select_row(std::size_t vi, std::size_t row, hid_t space)
 
 void StudyWriter::Impl::store_row(std::size_t row, std::span<const ConstBuffer> buffers) {
   refuse_after_failure();
+  std::uintmax_t bytes = 0;  // uncompressed: the most the filters may store
+  for (const ConstBuffer& b : buffers) bytes += b.count * type_size(b.type) + 64;
+  reserve_room(bytes, "row " + std::to_string(row));
   try {
     for (std::size_t vi = 0; vi < buffers.size(); ++vi) {
       const std::string w = var_at(vi);
@@ -301,26 +304,29 @@ void StudyWriter::Impl::fail_write(const std::exception& e) {
   throw WriteError(write_failure);
 }
 
-void StudyWriter::Impl::reserve_for_flush() {
-  // Room for what the flush writes: the space HDF5 allocated since the last flush (also
-  // holes below the end of the file: metadata blocks not written yet) and a margin past
-  // it. Space before that was reserved by the previous flush, then written by it.
-  constexpr std::uintmax_t kFlushMargin = std::uintmax_t{1} << 20;
-  haddr_t eoa = 0;
-  if (H5Fget_eoa(file, &eoa) < 0) {
-    H5Eclear2(H5E_DEFAULT);
-    return;
-  }
-  const auto to = static_cast<std::uintmax_t>(eoa) + kFlushMargin;
-  if (const int err = fault::reserve(file, std::min<std::uintmax_t>(reserved_from, eoa), to))
-    fail_write(WriteError("no room for the next flush: " + fault::errno_text(err)));
-  reserved_from = static_cast<std::uintmax_t>(eoa);
+void StudyWriter::Impl::reserve_room(std::uintmax_t bytes, const std::string& what) {
+  // Slack for the metadata allocated with the data (B-tree nodes, aggregator blocks of a
+  // few KiB), then a MiB ahead so that fallocate runs about once per MiB written.
+  constexpr std::uintmax_t kSlack = std::uintmax_t{256} << 10, kAhead = std::uintmax_t{1} << 20;
+  const std::optional<std::uintmax_t> eoa = fault::allocated_end(file);
+  if (!eoa) return;  // not our driver: nothing to reserve with
+  const std::uintmax_t end = *eoa;
+  // A truncate since (HDF5 trims the file to its allocation at flushes) gave back what
+  // was reserved past it.
+  if (const auto len = fault::file_end(file)) reserved_to = std::min(reserved_to, *len);
+  if (end + bytes + kSlack <= reserved_to) return;
+  const std::uintmax_t to = end + bytes + kSlack + kAhead;
+  // From the lower of the end of the last reservation and HDF5's end: blocks HDF5
+  // allocated since then may be holes on the disk still.
+  if (const int err = fault::reserve(file, std::min(reserved_to, end), to))
+    fail_write(WriteError("no room for " + what + ": " + fault::errno_text(err)));
+  reserved_to = to;
 }
 
 void StudyWriter::Impl::flush() {
   if (!file.valid()) return;
   refuse_after_failure();
-  reserve_for_flush();
+  reserve_room(0, "the next flush");
   // Data first, then the done marks of the rows whose data is now on disk, so that a
   // kill at any moment never leaves a row marked done without its data (HDF5 may evict
   // cached chunks in any order between flushes).
@@ -604,6 +610,9 @@ void StudyWriter::write_encoded_row(std::size_t row, const std::vector<std::vect
     throw OutputError("write_encoded_row got " + std::to_string(chunks.size()) + " chunks for " +
                       std::to_string(m.schema.variables.size()) + " variables of '" + m.partial_path.string() + "'");
   m.refuse_after_failure();
+  std::uintmax_t bytes = 0;
+  for (const auto& c : chunks) bytes += c.size();
+  m.reserve_room(bytes, "row " + std::to_string(row));
   std::vector<hsize_t> offset;
   try {
     for (std::size_t vi = 0; vi < chunks.size(); ++vi) {

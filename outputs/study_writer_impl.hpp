@@ -87,7 +87,7 @@ struct StudyWriter::Impl {
   /// fail_write) and every further write is refused with this message.
   std::string write_failure;
   ResumeReport resume;  ///< what open_for_resume found
-  std::uintmax_t reserved_from = 0;  ///< end of the space HDF5 had allocated at the last flush
+  std::uintmax_t reserved_to = 0;  ///< the file's blocks are allocated on the disk up to here
 
   std::string var_at(std::size_t i) const { return h5::where(partial_path.string(), schema.variables[i].name); }
 
@@ -109,9 +109,13 @@ struct StudyWriter::Impl {
   /// that closing it writes nothing more (the .partial stays as its last flush left it),
   /// then throws WriteError naming the cause and the room the rest of the study needs.
   [[noreturn]] void fail_write(const std::exception& e);
-  /// Before a flush: reserves room on the disk for the metadata the flush writes, so that
-  /// a full disk (or a file-size limit) stops the run between flushes, never inside one.
-  void reserve_for_flush();
+  /// Before a row's chunks and before a flush: makes sure the disk holds room for `bytes`
+  /// more past the space HDF5 has allocated, plus a margin for the metadata that goes with
+  /// them (fallocate, a MiB ahead), else fails the write naming `what`. Every write then
+  /// lands in blocks the disk already gave: a full disk (or a file-size limit) stops the
+  /// run before a write, never in the middle of one, and the file stays as its last flush
+  /// left it (HDF5 updates its structures in place; a flush cut short would not).
+  void reserve_room(std::uintmax_t bytes, const std::string& what);
   /// Throws OutputError unless every variable stores exactly the rows marked done.
   void check_every_row_stored() const;
 };

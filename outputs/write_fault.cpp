@@ -1,6 +1,7 @@
 #include "outputs/write_fault.hpp"
 
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/statvfs.h>
 #include <unistd.h>
@@ -10,6 +11,7 @@
 #include <cstdlib>
 #include <cstddef>
 #include <cstring>
+#include <algorithm>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -216,9 +218,32 @@ bool use_detachable_driver(hid_t fapl) { return driver_id() >= 0 && H5Pset_drive
 int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to) {
   PosixFile* f = posix_file(file);
   if (!f || f->detached || to <= from) return 0;
-  if (::fallocate(f->fd, 0, static_cast<off_t>(from), static_cast<off_t>(to - from)) == 0) return 0;
+  // A file-size limit (ulimit -f) does not stop fallocate on every file system, but it
+  // stops any write past it: refuse the room here, as a full disk would.
+  struct rlimit lim {};
+  if (::getrlimit(RLIMIT_FSIZE, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY &&
+      to > static_cast<std::uintmax_t>(lim.rlim_cur))
+    return EFBIG;
+  if (::fallocate(f->fd, 0, static_cast<off_t>(from), static_cast<off_t>(to - from)) == 0) {
+    // The file is that long now: HDF5's truncate (at a flush or close) trims it back to
+    // what HDF5 allocated, so that no reserved tail stays in a finished file.
+    f->eof = std::max<haddr_t>(f->eof, static_cast<haddr_t>(to));
+    return 0;
+  }
   const int err = errno;
   return err == EOPNOTSUPP || err == ENOSYS ? 0 : err;
+}
+
+std::optional<std::uintmax_t> allocated_end(hid_t file) {
+  const PosixFile* f = posix_file(file);
+  if (!f) return std::nullopt;
+  return static_cast<std::uintmax_t>(f->eoa);
+}
+
+std::optional<std::uintmax_t> file_end(hid_t file) {
+  const PosixFile* f = posix_file(file);
+  if (!f) return std::nullopt;
+  return static_cast<std::uintmax_t>(f->eof);
 }
 
 bool detach_from_disk(hid_t file) {

@@ -33,14 +33,7 @@ long=(disk_model_test disk_study_test cli_disks_map_test plot_test)
 # SIGINT then resume, the default run) are exercised here by the shorter H5Resume,
 # StudyRunner and RunCli tests.
 long_tests=(RunCli.KillMinus9ThenResumeGivesIdenticalDatasets RunCli.SigintStopsCleanlyAndAChangedStudyIsNotResumed
-            RunCli.DefaultStudyRunsWithoutArguments RunCli.PlotsRenderForTheShippedSmallStudies
-            StudyFaults.WriteErrorMidRunKeepsTheFlushedRowsAndResumes)
-# KNOWN FINDING, open (issue 16): under the sanitizers' timing the write error of
-# StudyFaults.WriteErrorMidRunKeepsTheFlushedRowsAndResumes strikes after the done mask of
-# 32 rows reached the file but not their chunks; the resume finds them by their checksums
-# and recomputes them (the final file is right), but the .partial is not "as its last
-# flush left it" as promised, and the test binary then crashes in HDF5's atexit close.
-# It passes in the Release run; it is excluded here until the writer is fixed.
+            RunCli.DefaultStudyRunsWithoutArguments RunCli.PlotsRenderForTheShippedSmallStudies)
 exes=(fuzz_replay_test)
 for f in tests/*_test.cpp; do
   n=$(basename "$f" .cpp)

@@ -131,6 +131,9 @@ TEST(StudyFaults, WriteErrorMidRunKeepsTheFlushedRowsAndResumes) {
   signal(SIGXFSZ, old_handler);
   ASSERT_FALSE(what.empty()) << "the run must fail with a WriteError";
   EXPECT_NE(what.find("File too large (errno 27)"), std::string::npos) << what;
+  // Refused when reserving room, before any write: never inside a flush or a row's chunks
+  // (a write cut short there can leave HDF5's structures half updated on disk).
+  EXPECT_NE(what.find("no room for "), std::string::npos) << what;
   EXPECT_NE(what.find("rows need up to"), std::string::npos) << what;
   EXPECT_FALSE(fs::exists(f.out));
   // The .partial opens (no "truncated file"), as of its last flush, in this process too.
