@@ -185,7 +185,7 @@ class CliObserver : public out::RunObserver {
     if (!s.distribution.empty()) {  // the MPI strategy
       std::cerr << "\nmpi: " << s.ranks << " rank(s) x " << s.threads << " thread(s) (" << grid::to_string(s.backend)
                 << "), " << s.distribution << " distribution; writing " << s.partial.string()
-                << " (parallel HDF5, collective writes)\n";
+                << " (rank 0 writes; the other ranks send it their compressed rows)\n";
     } else {
       std::cerr << "\nbackend: " << grid::to_string(s.backend) << ", " << s.threads << " thread(s); writing "
                 << s.partial.string() << "\n";
@@ -240,9 +240,10 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
     for (std::size_t k = 0; k < r.rank_figures.size(); ++k) {
       const out::RankFigures& a = r.rank_figures[k];
       std::fprintf(stderr,
-                   "rank %zu: %.0f rows, engine %.2f s, collective writes %.3f s, flushes %.3f s, "
-                   "round waits %.3f s, %.0f bytes uncompressed\n",
-                   k, a.rows, a.engine_seconds, a.write_seconds, a.flush_seconds, a.wait_seconds, a.bytes);
+                   "rank %zu: %.0f rows computed, engine %.2f s; %s %.3f s for %.0f rows, waits %.3f s, "
+                   "%.0f bytes compressed\n",
+                   k, a.rows, a.engine_seconds, k == 0 ? "writes" : "sends", a.write_seconds, a.flush_seconds,
+                   a.wait_seconds, a.bytes);
     }
   }
   if (r.outcome == out::RunReport::Outcome::interrupted) {

@@ -1,7 +1,10 @@
 // The MPI strategy of the study runner (only in the -DVCMAP_MPI=ON build): rows
 // distributed over the ranks (static blocks or a shared counter), each rank
-// multi-threaded inside, all ranks writing the one output file through parallel HDF5
-// (outputs/mpi_writer.hpp).
+// multi-threaded inside and compressing its rows; rank 0 writes every row into the one
+// output file with the serial StudyWriter, the other ranks send it their encoded rows
+// (outputs/mpi_writer.hpp). Rank 0 lays out, resumes, flushes and finalises exactly as
+// the serial runner does, so the file, its kill -9 safety, its resume (with any rank
+// count, or without MPI) and its write-failure handling are the serial ones.
 #include <mpi.h>
 #include <sys/prctl.h>
 #include <unistd.h>
@@ -11,13 +14,13 @@
 #include <csignal>
 #include <exception>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <span>
 #include <thread>
 #include <vector>
 
 #include "grids/mpi_distribute.hpp"
-#include "outputs/file_lock.hpp"
 #include "outputs/mpi_writer.hpp"
 #include "outputs/study_runner.hpp"
 
@@ -48,74 +51,18 @@ class MpiSession {
   int provided_ = 0;
 };
 
-/// Copies row `row` of every variable of `partial` into `buf`.
-void read_row_into(std::vector<RowReader>& readers, const StudySchema& schema, std::size_t row, RowBuffer* buf) {
-  for (std::size_t vi = 0; vi < readers.size(); ++vi) {
-    const ArrayData a = readers[vi].row(row);
-    switch (schema.variables[vi].type) {
-      case ValueType::f64: std::copy(a.values.begin(), a.values.end(), buf->f64(vi).begin()); break;
-      case ValueType::u8:
-        std::transform(a.values.begin(), a.values.end(), buf->u8(vi).begin(),
-                       [](double x) { return static_cast<std::uint8_t>(x); });
-        break;
-      case ValueType::u32:
-        std::transform(a.values.begin(), a.values.end(), buf->u32(vi).begin(),
-                       [](double x) { return static_cast<std::uint32_t>(x); });
-        break;
-      case ValueType::i32:
-        std::transform(a.values.begin(), a.values.end(), buf->i32(vi).begin(),
-                       [](double x) { return static_cast<std::int32_t>(x); });
-        break;
-    }
-  }
-}
-
-/// Phase 1, rank 0 alone: lays out the file (or rebuilds it from the interrupted one)
-/// with the serial writer, exactly as a single-process run does; fills `done`.
-void lay_out(const fs::path& output, const fs::path& resume_base, const StudySchema& schema, const RunOptions& o,
-             std::vector<std::uint8_t>* done) {
-  const WriterOptions wo = detail::writer_options(o);
-  std::optional<StudyWriter> w;
-  if (o.resume) {
-    // Checks that the study is unchanged and keeps the interrupted run's attributes.
-    w.emplace(StudyWriter::open_for_resume(output, schema, wo));
-    StudySchema fresh = schema;
-    fresh.attributes = w->stored_attributes();
-    for (std::size_t r = 0; r < done->size(); ++r) (*done)[r] = w->row_done(r) ? 1 : 0;
-    w->close();
-    WriterOptions fo = wo;
-    fo.force = true;  // a stray layout of an earlier killed resume
-    StudyWriter::create(resume_base, fresh, fo).close();
-  } else {
-    w.emplace(StudyWriter::create(output, schema, wo));
-    for (std::size_t r = 0; r < done->size(); ++r) (*done)[r] = w->row_done(r) ? 1 : 0;
-    w->close();
-  }
-}
-
-/// Every rank copies a block of the done rows of the interrupted file into the fresh
-/// layout; returns the rows copied (over all ranks).
-std::size_t copy_done_rows(MpiStudyWriter& writer, const fs::path& partial, const StudySchema& schema,
-                           const std::vector<std::uint8_t>& done, int rank, int size) {
-  std::vector<std::size_t> have;
-  for (std::size_t r = 0; r < done.size(); ++r)
-    if (done[r]) have.push_back(r);
-  const auto [b, e] = grid::static_block(have.size(), rank, size);
-  std::vector<RowReader> readers;
-  if (b < e)
-    for (const Variable& v : schema.variables) readers.emplace_back(partial, v.name);
-  RowBuffer buf(schema);
-  for (std::size_t i = b; i < e; ++i) {
-    read_row_into(readers, schema, have[i], &buf);
-    const std::vector<ConstBuffer> v = buf.views();
-    writer.add(have[i], std::span<const ConstBuffer>(v));
-    if (writer.wants_round()) writer.round(false, false);
-  }
-  readers.clear();
-  for (;;) {
-    const MpiStudyWriter::RoundResult r = writer.round(true, false);
-    if (r.all_finished) return r.rows_total;
-  }
+/// What a resume found wrong in the .partial (the serial runner says the same), for
+/// RunStart::note; empty if nothing.
+std::string resume_note(const ResumeReport& r) {
+  std::string note;
+  if (r.mask_damaged)
+    note = "resume: the done mask of the .partial is damaged; rows were taken as finished where every variable "
+           "holds them and their checksums are right";
+  if (r.rows_damaged)
+    note += std::string(note.empty() ? "" : "\n") + "resume: " + std::to_string(r.rows_damaged) + " of the " +
+            std::to_string(r.rows_marked) +
+            " finished rows of the .partial are missing or fail their checksum (damaged); they are recomputed";
+  return note;
 }
 
 /// The ranks of the job and how each computes.
@@ -141,6 +88,12 @@ Job make_job(const MpiSession& session, const RunOptions& options) {
   const auto dist = grid::parse_distribution(options.distribution);
   if (!dist) throw OutputError("distribution \"" + options.distribution + "\": expected static or dynamic");
   job.dist = *dist;
+  // Rank 0's row collector calls MPI from a thread of its own while the main thread
+  // waits for the engine: at least MPI_THREAD_SERIALIZED; the shared row counter is also
+  // called from the engine's workers meanwhile: MPI_THREAD_MULTIPLE.
+  if (job.size > 1 && session.provided() < MPI_THREAD_SERIALIZED)
+    throw OutputError("the MPI library gives neither MPI_THREAD_SERIALIZED nor MPI_THREAD_MULTIPLE; "
+                      "rank 0's writer thread needs one of them");
   if (job.dist == grid::Distribution::dynamic && session.provided() < MPI_THREAD_MULTIPLE && job.size > 1) {
     job.note = "note: the MPI library gives no MPI_THREAD_MULTIPLE; using static distribution";
     job.dist = grid::Distribution::static_blocks;
@@ -148,130 +101,173 @@ Job make_job(const MpiSession& session, const RunOptions& options) {
   return job;
 }
 
-/// Where the job writes: the .partial, or for resume a fresh layout next to it
-/// (HDF5 1.10's collective filtered writes hung on a file whose chunks were partly
-/// written serially) that replaces the .partial once the done rows are copied in.
-struct Files {
-  fs::path output, partial, resume_base, layout;
-  Files(const fs::path& out, bool resume) : output(out), partial(partial_path_for(out)), resume_base(out) {
-    resume_base += ".mpi";
-    layout = resume ? partial_path_for(resume_base) : partial;
+/// Rank 0 only: the room check and the serial writer, laid out or resumed exactly as a
+/// single-process run does (the resume verifies every finished row's checksums and
+/// recomputes a damaged one). Nullopt when a stop request ended the resume copy.
+std::optional<StudyWriter> open_writer(const grid::Study& study, const StudySchema& schema, const fs::path& output,
+                                       const RunOptions& options) {
+  std::size_t rows_left = study.row_count();
+  std::uintmax_t copy = 0;
+  if (options.resume) {
+    try {
+      const fs::path partial = partial_path_for(output);
+      rows_left -= std::min(rows_left, read_state(partial).rows_done);
+      copy = fs::file_size(partial);
+    } catch (const std::exception&) {
+      rows_left = 0;  // open_for_resume says what is wrong with it
+    }
   }
-};
+  if (options.check_free_space && (rows_left || copy)) detail::check_room(study, schema, output, rows_left, copy);
+  WriterOptions wo = detail::writer_options(options);
+  wo.stop = options.stop;
+  if (!options.resume) return StudyWriter::create(output, schema, wo);
+  try {
+    return StudyWriter::open_for_resume(output, schema, wo);
+  } catch (const Interrupted&) {
+    return std::nullopt;
+  }
+}
 
-/// Phase 1: rank 0 lays out the file, every rank gets the done mask. False on the other
-/// ranks when rank 0 failed (rank 0 rethrows its error).
-bool lay_out_everywhere(const Job& job, const Files& f, const StudySchema& schema, const RunOptions& options,
-                        std::vector<std::uint8_t>* done) {
+/// Phase 1: rank 0 opens the writer, every rank gets the rows to do. The code other
+/// ranks get: 0 go on, 1 rank 0 failed (it rethrows its error), 2 a stop ended the
+/// resume copy (the .partial unchanged).
+int open_everywhere(const Job& job, const grid::Study& study, const StudySchema& schema, const fs::path& output,
+                    const RunOptions& options, std::optional<StudyWriter>* writer, std::vector<std::uint8_t>* done) {
   int code = 0;
   std::exception_ptr error;
   if (job.rank == 0) {
     try {
-      lay_out(f.output, f.resume_base, schema, options, done);
+      *writer = open_writer(study, schema, output, options);
+      if (!*writer) code = 2;
+      else
+        for (std::size_t r = 0; r < done->size(); ++r) (*done)[r] = (*writer)->row_done(r) ? 1 : 0;
     } catch (...) {
       code = 1;
       error = std::current_exception();
     }
   }
   MPI_Bcast(&code, 1, MPI_INT, 0, job.comm);
-  if (code != 0) {
-    if (job.rank == 0) std::rethrow_exception(error);
-    return false;
-  }
-  MPI_Bcast(done->data(), static_cast<int>(done->size()), MPI_UINT8_T, 0, job.comm);
-  return true;
+  if (code == 1 && job.rank == 0) std::rethrow_exception(error);
+  if (code == 0) MPI_Bcast(done->data(), static_cast<int>(done->size()), MPI_UINT8_T, 0, job.comm);
+  return code;
 }
 
 /// What phase 2 leaves for the report.
 struct Computed {
   grid::RunSummary sum;
-  std::size_t rows_written = 0;  ///< rows written by all ranks this run
-  std::size_t rows_done = 0;     ///< rows marked done in the file
-  MpiWriterStats stats;
+  StopReason end = StopReason::none;  ///< how the run ended (identical on every rank)
+  std::exception_ptr error;           ///< rank 0: the failure that ended it
+  std::size_t rows_written = 0;       ///< rank 0: rows written (all ranks) this run
+  MpiWriteStats stats;                ///< this rank's writes (rank 0) or sends
   double wall = 0;
 };
 
-/// Phase 2, every rank: computes its rows and writes them collectively in rounds.
-Computed compute_and_write(const Job& job, const Files& f, const grid::Study& study, const grid::Engine& engine,
-                           const StudySchema& schema, const RunOptions& options, const std::vector<std::uint8_t>& done,
-                           const std::vector<std::size_t>& rows, std::atomic<bool>* stop, RunObserver& obs) {
-  const auto t0 = std::chrono::steady_clock::now();
-  MpiWriterOptions mo;
-  mo.flush_interval = std::chrono::duration<double>(options.flush_interval);
-  // One round per flush interval: every collective write costs each rank a fixed
-  // synchronisation, so rounds are as rare as the flush policy allows (memory is bounded
-  // by MpiWriterOptions::max_pending_bytes).
-  mo.round_interval = mo.flush_interval;
-  Computed c;
-  std::size_t copied_rows = 0;  // resume: done rows copied from the interrupted file
-  MpiStudyWriter writer(job.comm, f.layout, schema,
-                        options.resume ? std::vector<std::uint8_t>(done.size(), 0) : done, mo);
-  if (options.resume) {
-    copied_rows = copy_done_rows(writer, f.partial, schema, done, job.rank, job.size);
-    if (job.rank == 0) {
-      std::error_code ec;
-      fs::rename(f.layout, f.partial, ec);  // the open file moves with its name
-      if (ec)
-        throw OutputError("cannot replace '" + f.partial.string() + "' by '" + f.layout.string() + "': " + ec.message());
-    }
-  }
-  std::unique_ptr<grid::SharedRowCounter> counter;
-  if (job.dist == grid::Distribution::dynamic) counter = std::make_unique<grid::SharedRowCounter>(job.comm, rows.size());
-  auto do_round = [&](bool finished) {
-    const MpiStudyWriter::RoundResult r = writer.round(finished, stop->load());
-    if (r.stop && !stop->load()) stop->store(true);
-    c.rows_written = r.rows_total - copied_rows;
-    if (job.rank == 0) {
-      grid::Progress p;
-      p.rows_done = c.rows_written;
-      p.rows_total = rows.size();
-      p.points_done = c.rows_written * study.row_length();
-      p.points_total = rows.size() * study.row_length();
-      p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      p.status_known = false;
-      obs.progress(p);
-    }
-    return r;
-  };
-  std::vector<ConstBuffer> views;
-  auto sink = [&](const grid::RowResult& r) {
-    r.views(&views);
-    writer.add(r.row, std::span<const ConstBuffer>(views));
-    if (writer.wants_round()) do_round(false);
-  };
-  auto progress = [&](const grid::Progress&) {
-    if (writer.wants_round()) do_round(false);
-  };
-  grid::EngineOptions eo;
-  eo.backend = options.backend;
-  eo.threads = job.threads;
+/// Runs the engine over this rank's rows (dynamic: claimed from the shared counter).
+grid::RunSummary run_engine(const Job& job, const grid::Engine& engine, const grid::EngineOptions& eo,
+                            const std::vector<std::size_t>& rows, grid::SharedRowCounter* counter,
+                            const grid::RowSink& sink, const grid::ProgressFn& progress, std::atomic<bool>* stop) {
   if (counter) {
     grid::RowSource next = [&]() -> std::optional<std::size_t> {
       const std::optional<std::size_t> i = counter->claim();
       if (!i) return std::nullopt;
       return rows[*i];
     };
-    c.sum = engine.run(next, rows.size() / job.size, eo, sink, progress, stop);
-  } else {
-    const auto [b, e] = grid::static_block(rows.size(), job.rank, job.size);
-    const std::vector<std::size_t> mine(rows.begin() + b, rows.begin() + e);
-    c.sum = engine.run(mine, eo, sink, progress, stop);
+    return engine.run(next, rows.size() / job.size, eo, sink, progress, stop);
   }
-  while (!do_round(true).all_finished) {
+  const auto [b, e] = grid::static_block(rows.size(), job.rank, job.size);
+  const std::vector<std::size_t> mine(rows.begin() + b, rows.begin() + e);
+  return engine.run(mine, eo, sink, progress, stop);
+}
+
+/// Phase 2, rank 0: computes its rows and writes them, while its collector thread
+/// writes the other ranks'.
+void compute_on_rank0(const Job& job, const grid::Engine& engine, grid::EngineOptions eo, StudyWriter& writer,
+                      const std::vector<std::size_t>& rows, grid::SharedRowCounter* counter, std::atomic<bool>* stop,
+                      RunObserver& obs, Computed* c) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::atomic<std::size_t> written{0};
+  std::optional<RowCollector> collector;
+  if (job.size > 1) collector.emplace(job.comm, writer, stop, &written);
+  double own_write = 0;
+  auto sink = [&](const grid::RowResult& r) {
+    const auto w0 = std::chrono::steady_clock::now();
+    writer.write_encoded_row(r.row, r.encoded);
+    own_write += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    c->stats.bytes += std::accumulate(r.encoded.begin(), r.encoded.end(), std::size_t{0},
+                                      [](std::size_t n, const auto& v) { return n + v.size(); });
+    written.fetch_add(1);
+  };
+  auto progress = [&](const grid::Progress&) {
+    grid::Progress p;
+    p.rows_done = written.load();
+    p.rows_total = rows.size();
+    p.points_done = p.rows_done * engine.study().row_length();
+    p.points_total = rows.size() * engine.study().row_length();
+    p.elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    p.status_known = false;
+    obs.progress(p);
+  };
+  try {
+    c->sum = run_engine(job, engine, eo, rows, counter, sink, progress, stop);
+  } catch (...) {
+    c->error = std::current_exception();
+    if (collector) collector->fail();
+  }
+  c->end = c->error ? StopReason::failed : stop->load() ? StopReason::requested : StopReason::none;
+  if (collector) {
+    c->end = collector->finish();
+    if (!c->error) c->error = collector->error();
+    c->stats.bytes += collector->stats().bytes;
+    c->stats.write_seconds = collector->stats().write_seconds;
+  }
+  c->stats.rows = written.load();  // every row written here, its own and the others'
+  c->stats.write_seconds += own_write;
+  c->rows_written = written.load();
+}
+
+/// Phase 2, every rank: computes its rows; rank 0 writes every row (see mpi_writer.hpp).
+Computed compute_and_write(const Job& job, const grid::Engine& engine, grid::Backend backend, StudyWriter* writer,
+                           const StudySchema& schema, const WriterOptions& wo, const std::vector<std::size_t>& rows,
+                           std::atomic<bool>* stop, RunObserver& obs) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Computed c;
+  std::unique_ptr<grid::SharedRowCounter> counter;
+  if (job.dist == grid::Distribution::dynamic) counter = std::make_unique<grid::SharedRowCounter>(job.comm, rows.size());
+  grid::EngineOptions eo;
+  eo.backend = backend;
+  eo.threads = job.threads;
+  // Workers compress their rows exactly as the serial runner's do; only bytes travel.
+  eo.encode = [&schema, &wo](grid::RowResult& r) {
+    thread_local std::vector<ConstBuffer> views;
+    r.views(&views);
+    StudyWriter::encode_row(schema, wo, std::span<const ConstBuffer>(views), &r.encoded, &r.encode_scratch);
+  };
+  if (job.rank == 0) {
+    compute_on_rank0(job, engine, eo, *writer, rows, counter.get(), stop, obs, &c);
+  } else {
+    RowSender sender(job.comm, stop);
+    try {
+      c.sum = run_engine(
+          job, engine, eo, rows, counter.get(), [&](const grid::RowResult& r) { sender.send(r.row, r.encoded); },
+          [&](const grid::Progress&) { sender.poll(); }, stop);
+    } catch (const std::exception& e) {
+      obs.rank_error(job.rank, job.size, e.what());
+      MPI_Abort(job.comm, 2);  // the file stays as of its last flush
+      throw;
+    }
+    c.end = sender.finish();
+    c.stats = sender.stats();
   }
   counter.reset();  // collective
-  writer.close();
-  c.rows_done = writer.rows_done();
-  c.stats = writer.stats();
   c.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return c;
 }
 
 /// The figures of every rank and the status counts of all, on rank 0.
 void gather_figures(const Job& job, const Computed& c, RunReport* rep) {
-  const MpiWriterStats& st = c.stats;
-  double mine[6] = {static_cast<double>(c.sum.rows_done), c.sum.wall_seconds, st.write_seconds, st.flush_seconds,
-                    st.wait_seconds, static_cast<double>(st.bytes_written)};
+  const MpiWriteStats& st = c.stats;
+  double mine[6] = {static_cast<double>(c.sum.rows_done), c.sum.wall_seconds, st.write_seconds,
+                    static_cast<double>(st.rows), st.wait_seconds, static_cast<double>(st.bytes)};
   std::vector<double> all(6 * static_cast<std::size_t>(job.size));
   MPI_Gather(mine, 6, MPI_DOUBLE, all.data(), 6, MPI_DOUBLE, 0, job.comm);
   unsigned long long counts[4], total_counts[4];
@@ -281,16 +277,19 @@ void gather_figures(const Job& job, const Computed& c, RunReport* rep) {
   for (int k = 0; k < 4; ++k) rep->status_counts[k] = static_cast<std::size_t>(total_counts[k]);
   for (int r = 0; r < job.size; ++r) {
     const double* a = &all[6 * static_cast<std::size_t>(r)];
+    // RankFigures::flush_seconds carries the rows this rank wrote (rank 0) or sent.
     rep->rank_figures.push_back({a[0], a[1], a[2], a[3], a[4], a[5]});
   }
 }
 
-RunStart start_info(const Job& job, const grid::Study& study, const Files& f, const RunOptions& options,
+RunStart start_info(const Job& job, const grid::Study& study, const StudyWriter& w, const RunOptions& options,
                     std::size_t rows) {
   RunStart start;
   start.note = job.note;
+  const std::string damaged = resume_note(w.resume_report());
+  if (!damaged.empty()) start.note += (start.note.empty() ? "" : "\n") + damaged;
   start.study = &study;
-  start.partial = f.partial;
+  start.partial = w.partial_path();
   start.rows = rows;
   start.resume = options.resume;
   start.threads = job.threads;
@@ -298,6 +297,21 @@ RunStart start_info(const Job& job, const grid::Study& study, const Files& f, co
   start.ranks = job.size;
   start.distribution = grid::to_string(job.dist);
   return start;
+}
+
+/// The report's fields every rank knows.
+RunReport first_report(const Job& job, const grid::Study& study, const fs::path& output, const RunOptions& options) {
+  RunReport rep;
+  rep.primary = job.rank == 0;
+  rep.output = output;
+  rep.partial = partial_path_for(output);
+  rep.resumed = options.resume;
+  rep.row_count = study.row_count();
+  rep.threads = job.threads;
+  rep.ranks = job.size;
+  rep.backend = options.backend;
+  rep.distribution = grid::to_string(job.dist);
+  return rep;
 }
 
 }  // namespace
@@ -316,57 +330,61 @@ RunReport run_study_mpi(const grid::Study& study, const grid::Engine& engine, St
   grid::set_attribute(&schema.attributes, "threads", static_cast<std::int64_t>(job.threads));
   grid::set_attribute(&schema.attributes, "mpi_ranks", static_cast<std::int64_t>(job.size));
   grid::set_attribute(&schema.attributes, "distribution", std::string(grid::to_string(job.dist)));
-  const Files f(output, options.resume);
-  RunReport rep;
-  rep.primary = job.rank == 0;
-  rep.output = output;
-  rep.partial = f.partial;
+  RunReport rep = first_report(job, study, output, options);
+  std::optional<StudyWriter> writer;  // rank 0
   std::vector<std::uint8_t> done(study.row_count(), 0);
-  if (!lay_out_everywhere(job, f, schema, options, &done)) {
+  const int opened = open_everywhere(job, study, schema, output, options, &writer, &done);
+  if (opened == 1) {
     rep.outcome = RunReport::Outcome::failed_elsewhere;
+    return rep;
+  }
+  if (opened == 2) {  // a stop during the resume copy: the .partial is unchanged
+    rep.outcome = RunReport::Outcome::interrupted;
+    rep.stopped_in = RunPhase::resume_copy;
+    if (job.rank == 0) rep.rows_done = read_state(rep.partial).rows_done;
     return rep;
   }
   std::vector<std::size_t> rows;
   for (std::size_t r = 0; r < done.size(); ++r)
     if (!done[r]) rows.push_back(r);
-  if (job.rank == 0) obs.started(start_info(job, study, f, options, rows.size()));
-
-  // Rank 0 holds the serial writer's lock on the file for the whole parallel phase, so
-  // a second resume of the study is refused.
-  std::optional<FileLock> lock;
-  if (job.rank == 0) lock = FileLock::try_lock(f.layout);
+  if (job.rank == 0) {
+    rep.resume = writer->resume_report();
+    obs.started(start_info(job, study, *writer, options, rows.size()));
+  }
   std::atomic<bool> local_stop{false};
   std::atomic<bool>* stop = options.stop ? options.stop : &local_stop;
-  Computed c;
-  try {
-    c = compute_and_write(job, f, study, engine, schema, options, done, rows, stop, obs);
-  } catch (const std::exception& e) {
-    obs.rank_error(job.rank, job.size, e.what());
-    MPI_Abort(job.comm, 2);
-    throw;
+  const WriterOptions wo = detail::writer_options(options);  // the encoding: as the writer's
+  Computed c =
+      compute_and_write(job, engine, options.backend, writer ? &*writer : nullptr, schema, wo, rows, stop, obs);
+  if (c.end == StopReason::failed) {
+    if (job.rank != 0) {
+      rep.outcome = RunReport::Outcome::failed_elsewhere;
+      return rep;
+    }
+    writer.reset();  // closes; after a write failure the file stays as of its last flush
+    std::rethrow_exception(c.error ? c.error : std::make_exception_ptr(OutputError("the MPI run failed")));
   }
   if (job.rank == 0) obs.computed();
   gather_figures(job, c, &rep);
-  const bool stopped = stop->load();
-  rep.outcome = stopped ? RunReport::Outcome::interrupted : RunReport::Outcome::completed;
-  rep.rows_done = c.rows_done;
-  rep.resumed = options.resume;
+  rep.outcome = c.end == StopReason::requested ? RunReport::Outcome::interrupted : RunReport::Outcome::completed;
   rep.rows_planned = rows.size();
-  rep.rows_this_run = c.rows_written;
-  rep.row_count = study.row_count();
-  rep.points_this_run = c.rows_written * study.row_length();
   rep.wall_seconds = c.wall;
-  rep.threads = job.threads;
-  rep.ranks = job.size;
-  rep.backend = options.backend;
-  rep.distribution = grid::to_string(job.dist);
   if (job.rank != 0) return rep;
+  rep.rows_this_run = c.rows_written;
+  rep.points_this_run = c.rows_written * study.row_length();
+  rep.write_seconds = c.stats.write_seconds;
   rep.failures = grid::describe_failures(study.kind, rep.status_counts);
-  if (stopped) return rep;
-  // The sidecar first, from the closed .partial: a final file never exists without it.
-  rep.xmf = write_sidecar(engine, f.partial);
-  finalize_study_file(f.partial, output, {{"end_time", iso_time_now()}, {"wall_time_seconds", c.wall}},
-                      rep.rows_done, study.row_count(), options.force);
+  rep.rows_done = writer->rows_done();
+  if (rep.outcome == RunReport::Outcome::interrupted) {
+    writer->close();
+    return rep;
+  }
+  const Attributes end = {
+      {"end_time", iso_time_now()},
+      {"wall_time_seconds", c.wall},
+      {"write_time_seconds", c.stats.write_seconds},
+  };
+  rep.output = writer->finalize(end, false, [&](const fs::path& partial) { rep.xmf = write_sidecar(engine, partial); });
   return rep;
 }
 

@@ -1,101 +1,129 @@
-// Parallel HDF5 writing of a study by all ranks of an MPI job into one file (only in the
-// -DVCMAP_MPI=ON build, against Debian's libhdf5-openmpi-dev).
+// The write path of an MPI run (only in the -DVCMAP_MPI=ON build): one writer, rank 0,
+// writing through the ordinary serial StudyWriter; the other ranks send it their rows.
 //
-// The file is laid out (or rebuilt for resume, with its done rows copied) by rank 0 with
-// the serial StudyWriter, so that its layout is exactly the serial one; then every rank
-// opens it with MPI-IO (H5Pset_fapl_mpio, collective metadata reads and writes) and the
-// ranks write their rows in rounds:
+// Every rank's engine workers encode their rows (StudyWriter::encode_row: shuffle,
+// deflate and Fletcher32, exactly the bytes HDF5's filters would store). A rank other
+// than 0 sends each encoded row to rank 0 (RowSender, MPI point-to-point, non-blocking
+// with a bound on the bytes in flight); rank 0 receives them on a thread of its own
+// (RowCollector) and writes them with StudyWriter::write_encoded_row (H5Dwrite_chunk),
+// while its engine computes and writes its own rows. So the file is written by one
+// process through the serial HDF5 API (the MPI build's libhdf5 opened without the MPI-IO
+// driver), with the serial writer's layout, flush order (data, then done marks), write
+// failure handling, kill -9 safety and resume, and computing overlaps writing on every
+// rank. Measured in README "Running on a cluster (MPI)", "### Scaling".
 //
-// * add() (local) queues a finished row; round() (collective) writes the rows every rank
-//   queued since the last round with one collective H5Dwrite per variable (each rank
-//   selects the union of its rows; HDF5 1.10 writes deflated datasets in parallel only
-//   collectively). The allreduce that opens the round also carries "still computing",
-//   "stop" and rank 0's flush decision, so ranks stop and flush together.
-// * Flushes keep the serial writer's order: H5Fflush, then the done marks of the rows
-//   written since the previous flush, then H5Fflush again: a row is never marked done
-//   before its data is on disk, and a killed job is resumed like a serial one (with any
-//   number of ranks, or by the serial program).
+// Messages (tags): a row (kRowTag: row index, chunk sizes, chunk bytes), the end of a
+// rank's rows (kEndTag), and a stop request (kStopTag: to rank 0 from a rank whose stop
+// flag was set, e.g. by SIGINT; from rank 0 to every rank, carrying the reason), so that a
+// stop on any rank stops all. Nothing here busy-waits: Open MPI's blocking calls spin,
+// which on a node whose cores all compute would take a core from the engine, so waits
+// poll with short sleeps.
 //
-// Never prints, never exits; errors are OutputError / H5Error naming file and object.
+// Never prints, never exits; errors are exceptions naming the MPI call or the file.
 #pragma once
 
 #include <mpi.h>
 
-#include <chrono>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <filesystem>
+#include <deque>
+#include <exception>
 #include <memory>
-#include <span>
+#include <thread>
 #include <vector>
 
 #include "outputs/study_writer.hpp"
 
 namespace vcmap::out {
 
-struct MpiWriterOptions {
-  /// Rank 0 asks for a flush (with done marks) when this long has passed since the last.
-  std::chrono::duration<double> flush_interval{5.0};
-  /// wants_round() after this long since the previous round...
-  std::chrono::duration<double> round_interval{1.0};
-  /// ...or when this many bytes of rows are queued on this rank.
-  std::size_t max_pending_bytes = std::size_t{64} << 20;
+/// Why rank 0 asked every rank to stop (the payload of a stop message).
+enum class StopReason : int {
+  none = 0,
+  requested = 1,  ///< a stop flag (signal) on some rank: an interrupted, resumable run
+  failed = 2,     ///< rank 0 failed (a write error): the run ends with rank 0's error
 };
 
-/// Per-rank figures of a writer, for benchmarks.
-struct MpiWriterStats {
-  std::size_t rounds = 0, flushes = 0;
-  std::size_t rows_written = 0;   ///< by this rank
-  std::size_t bytes_written = 0;  ///< by this rank, uncompressed
-  double write_seconds = 0;       ///< in collective row writes (incl. waiting for others)
-  double flush_seconds = 0;       ///< in flushes and done-mark writes
-  double wait_seconds = 0;        ///< in the allreduce that opens each round
+/// Per-rank figures of the write path, for the run's report and benchmarks.
+struct MpiWriteStats {
+  std::size_t rows = 0;       ///< rank 0: rows written (all ranks'); others: rows sent
+  std::size_t bytes = 0;      ///< encoded (compressed) bytes of those rows
+  double write_seconds = 0;   ///< rank 0: in write_encoded_row; others: posting sends
+  double wait_seconds = 0;    ///< waiting for room to send / for the other ranks' ends
 };
 
-class MpiStudyWriter {
+/// A rank other than 0: sends its encoded rows to rank 0. Used from one thread.
+class RowSender {
  public:
-  /// Collective over `comm`: opens `partial` (made by StudyWriter for `schema`) for
-  /// parallel writing. `done` is the mask the file holds (identical on every rank).
-  MpiStudyWriter(MPI_Comm comm, const std::filesystem::path& partial, const StudySchema& schema,
-                 std::vector<std::uint8_t> done, const MpiWriterOptions& options = {});
-  ~MpiStudyWriter();  ///< releases handles; call close() (collective) first
-  MpiStudyWriter(const MpiStudyWriter&) = delete;
-  MpiStudyWriter& operator=(const MpiStudyWriter&) = delete;
+  /// `max_in_flight_bytes`: send() waits while this many bytes are not yet received.
+  RowSender(MPI_Comm comm, std::atomic<bool>* stop, std::size_t max_in_flight_bytes = std::size_t{64} << 20);
+  ~RowSender();  ///< cancels nothing: call finish() first (the destructor only frees)
+  RowSender(const RowSender&) = delete;
+  RowSender& operator=(const RowSender&) = delete;
 
-  /// Local: copies row `row` (one buffer per schema variable, in schema order) into the
-  /// queue of the next round. Throws OutputError on a wrong buffer or row.
-  void add(std::size_t row, std::span<const ConstBuffer> buffers);
-  /// Local: time for a round (round_interval elapsed or the queue is over its bytes).
-  bool wants_round() const;
-
-  struct RoundResult {
-    bool all_finished = false;    ///< every rank had finished; nothing more will come
-    bool stop = false;            ///< some rank asked to stop
-    std::size_t rows_total = 0;   ///< rows written by all ranks so far (this run)
-  };
-  /// Collective: writes the queued rows of every rank. `finished`: this rank will add no
-  /// more rows; `stop`: ask every rank to stop starting rows.
-  RoundResult round(bool finished, bool stop);
-
-  /// Collective: flushes (data, then done marks) and closes the file.
-  void close();
-
-  /// Rows marked done in the file, over all ranks (valid after close()).
-  std::size_t rows_done() const;
-  const MpiWriterStats& stats() const { return stats_; }
-
-  struct Impl;
+  /// Posts row `row` (one encoded chunk per variable) for rank 0.
+  void send(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks);
+  /// Completes finished sends, forwards a local stop request to rank 0 once, and takes
+  /// rank 0's stop message (setting the stop flag). Cheap; call it often.
+  void poll();
+  /// After the last row: waits for every send, tells rank 0 this rank's rows ended, and
+  /// waits for rank 0's final word (StopReason of the run, none if it completed).
+  StopReason finish();
+  const MpiWriteStats& stats() const { return stats_; }
 
  private:
-  std::unique_ptr<Impl> impl_;
-  MpiWriterStats stats_;
+  struct InFlight {
+    MPI_Request request;
+    std::vector<unsigned char> bytes;
+  };
+  void reap(bool wait_all);
+  MPI_Comm comm_;
+  std::atomic<bool>* stop_;
+  std::size_t max_bytes_, bytes_in_flight_ = 0;
+  std::deque<InFlight> in_flight_;
+  bool stop_sent_ = false;
+  StopReason reason_ = StopReason::none;
+  int stop_payload_ = 0;
+  MPI_Request stop_request_ = MPI_REQUEST_NULL;
+  MpiWriteStats stats_;
 };
 
-/// Serial (rank 0, after the parallel writer has closed): writes `end_attributes`,
-/// `rows_done`, `complete` into `partial` and renames it to `final_path`. Throws
-/// OutputError if `final_path` appeared meanwhile and !force.
-void finalize_study_file(const std::filesystem::path& partial, const std::filesystem::path& final_path,
-                         const Attributes& end_attributes, std::size_t rows_done, std::size_t row_count,
-                         bool force);
+/// Rank 0: a thread that receives the other ranks' rows and writes them into `writer`
+/// until every rank has sent its end. Also relays stop requests (see the file comment).
+class RowCollector {
+ public:
+  RowCollector(MPI_Comm comm, StudyWriter& writer, std::atomic<bool>* stop, std::atomic<std::size_t>* rows_written);
+  ~RowCollector();  ///< joins the thread (after finish())
+  RowCollector(const RowCollector&) = delete;
+  RowCollector& operator=(const RowCollector&) = delete;
+
+  /// From rank 0's own rows: a write there failed; stop everyone (StopReason::failed).
+  void fail();
+  /// After rank 0's own rows: joins the thread once every rank has sent its end, then
+  /// tells each rank how the run ended (failed when a write failed here or fail() was
+  /// called). Throws only when an MPI call failed (the caller aborts the job).
+  StopReason finish();
+  /// The first write error of the collector's rows (after finish()), null if none.
+  std::exception_ptr error() const { return error_; }
+  const MpiWriteStats& stats() const { return stats_; }
+
+ private:
+  void loop();
+  void write(const std::vector<unsigned char>& msg);
+  void broadcast_stop(StopReason why);
+  MPI_Comm comm_;
+  int size_ = 1;
+  StudyWriter& writer_;
+  std::atomic<bool>* stop_;
+  std::atomic<std::size_t>* rows_written_;
+  std::atomic<int> failed_{0};          ///< rank 0's own rows failed (fail())
+  StopReason told_ = StopReason::none;  ///< the stop already sent to every rank
+  std::exception_ptr error_;            ///< the first write error of the collector's rows
+  bool mpi_broken_ = false;             ///< an MPI call failed: finish() rethrows it
+  std::vector<MPI_Request> stop_requests_;
+  std::vector<int> stop_payload_;
+  MpiWriteStats stats_;
+  std::thread thread_;
+};
 
 }  // namespace vcmap::out
