@@ -5,6 +5,7 @@
 // (outputs/mpi_writer.hpp). Rank 0 lays out, resumes, flushes and finalises exactly as
 // the serial runner does, so the file, its kill -9 safety, its resume (with any rank
 // count, or without MPI) and its write-failure handling are the serial ones.
+#include <malloc.h>
 #include <mpi.h>
 #include <sys/prctl.h>
 #include <unistd.h>
@@ -325,6 +326,14 @@ RunReport run_study_mpi(const grid::Study& study, const grid::Engine& engine, St
   const pid_t launcher = getppid();
   prctl(PR_SET_PDEATHSIG, SIGKILL);
   if (getppid() != launcher) _exit(128 + SIGKILL);
+  // glibc's heap trimming (and mmap for row-sized blocks) made every freed row buffer an
+  // madvise / munmap, each a TLB shootdown across the threads, intercepted by Open MPI's
+  // memory hooks besides: perf showed 40-50 % of a rank's time there, and 2 ranks x 1
+  // thread took 2.0-2.6 s of engine time on discrepancy.yaml against 0.5-0.7 s with
+  // trimming off (README "### Scaling"). Freed memory stays with the process instead
+  // (bounded by the run's peak: the row queue and the sends in flight).
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
   MpiSession session;
   const Job job = make_job(session, options);
   grid::set_attribute(&schema.attributes, "threads", static_cast<std::int64_t>(job.threads));

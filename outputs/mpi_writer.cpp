@@ -34,22 +34,22 @@ void wait_quietly(MPI_Request* r) {
   }
 }
 
-/// A row message: [row, n, size_0 .. size_{n-1}] as uint64, then the n chunks.
-std::vector<unsigned char> pack(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks) {
+/// A row message into `msg` (its capacity reused): [row, n, size_0 .. size_{n-1}] as
+/// uint64, then the n chunks.
+void pack(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks, std::vector<unsigned char>* msg) {
   std::vector<std::uint64_t> head{row, chunks.size()};
   std::size_t total = 0;
   for (const auto& c : chunks) {
     head.push_back(c.size());
     total += c.size();
   }
-  std::vector<unsigned char> msg(head.size() * sizeof(std::uint64_t) + total);
-  std::memcpy(msg.data(), head.data(), head.size() * sizeof(std::uint64_t));
-  unsigned char* p = msg.data() + head.size() * sizeof(std::uint64_t);
+  msg->resize(head.size() * sizeof(std::uint64_t) + total);
+  std::memcpy(msg->data(), head.data(), head.size() * sizeof(std::uint64_t));
+  unsigned char* p = msg->data() + head.size() * sizeof(std::uint64_t);
   for (const auto& c : chunks) {
     if (!c.empty()) std::memcpy(p, c.data(), c.size());
     p += c.size();
   }
-  return msg;
 }
 
 std::size_t unpack(const std::vector<unsigned char>& msg, std::vector<std::vector<unsigned char>>* chunks) {
@@ -94,13 +94,21 @@ void RowSender::reap(bool wait_all) {
       continue;
     }
     bytes_in_flight_ -= in_flight_.front().bytes.size();
+    // Buffers are reused: a fresh one per row costs page faults and, when freed, heap
+    // trims whose TLB shootdowns slowed the engine's threads by half (perf, this VM).
+    spare_.push_back(std::move(in_flight_.front().bytes));
     in_flight_.pop_front();
   }
 }
 
 void RowSender::send(std::size_t row, const std::vector<std::vector<unsigned char>>& chunks) {
   const auto t0 = clock_type::now();
-  InFlight f{MPI_REQUEST_NULL, pack(row, chunks)};
+  InFlight f{MPI_REQUEST_NULL, {}};
+  if (!spare_.empty()) {
+    f.bytes = std::move(spare_.back());
+    spare_.pop_back();
+  }
+  pack(row, chunks, &f.bytes);
   check_mpi(MPI_Isend(f.bytes.data(), static_cast<int>(f.bytes.size()), MPI_BYTE, 0, kRowTag, comm_, &f.request),
             "MPI_Isend of a row");
   bytes_in_flight_ += f.bytes.size();
@@ -192,7 +200,7 @@ void RowCollector::broadcast_stop(StopReason why) {
 }
 
 void RowCollector::write(const std::vector<unsigned char>& msg) {
-  std::vector<std::vector<unsigned char>> chunks;
+  std::vector<std::vector<unsigned char>>& chunks = chunks_;  // reused, as the sender's buffers
   const std::size_t row = unpack(msg, &chunks);
   if (error_ || failed_.load()) return;  // after a write failure: drained, not written
   const auto t0 = clock_type::now();

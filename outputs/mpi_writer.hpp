@@ -81,6 +81,7 @@ class RowSender {
   std::atomic<bool>* stop_;
   std::size_t max_bytes_, bytes_in_flight_ = 0;
   std::deque<InFlight> in_flight_;
+  std::vector<std::vector<unsigned char>> spare_;  ///< sent buffers, for reuse
   bool stop_sent_ = false;
   StopReason reason_ = StopReason::none;
   int stop_payload_ = 0;
@@ -120,6 +121,7 @@ class RowCollector {
   StopReason told_ = StopReason::none;  ///< the stop already sent to every rank
   std::exception_ptr error_;            ///< the first write error of the collector's rows
   bool mpi_broken_ = false;             ///< an MPI call failed: finish() rethrows it
+  std::vector<std::vector<unsigned char>> chunks_;  ///< the row being written
   std::vector<MPI_Request> stop_requests_;
   std::vector<int> stop_payload_;
   MpiWriteStats stats_;
