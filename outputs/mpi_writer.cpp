@@ -109,8 +109,11 @@ void RowSender::send(std::size_t row, const std::vector<std::vector<unsigned cha
     spare_.pop_back();
   }
   pack(row, chunks, &f.bytes);
-  check_mpi(MPI_Isend(f.bytes.data(), static_cast<int>(f.bytes.size()), MPI_BYTE, 0, kRowTag, comm_, &f.request),
-            "MPI_Isend of a row");
+  // Synchronous mode: the send completes once rank 0 has matched it, so the bound on the
+  // bytes in flight holds for rows small enough for Open MPI's eager protocol too (they
+  // would otherwise pile up unbounded in rank 0's unexpected-message queue).
+  check_mpi(MPI_Issend(f.bytes.data(), static_cast<int>(f.bytes.size()), MPI_BYTE, 0, kRowTag, comm_, &f.request),
+            "MPI_Issend of a row");
   bytes_in_flight_ += f.bytes.size();
   stats_.bytes += f.bytes.size();
   ++stats_.rows;

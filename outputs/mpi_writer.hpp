@@ -3,19 +3,19 @@
 //
 // Every rank's engine workers encode their rows (StudyWriter::encode_row: shuffle,
 // deflate and Fletcher32, exactly the bytes HDF5's filters would store). A rank other
-// than 0 sends each encoded row to rank 0 (RowSender, MPI point-to-point, non-blocking
-// with a bound on the bytes in flight); rank 0 receives them on a thread of its own
-// (RowCollector) and writes them with StudyWriter::write_encoded_row (H5Dwrite_chunk),
-// while its engine computes and writes its own rows. So the file is written by one
-// process through the serial HDF5 API (the MPI build's libhdf5 opened without the MPI-IO
-// driver), with the serial writer's layout, flush order (data, then done marks), write
-// failure handling, kill -9 safety and resume, and computing overlaps writing on every
-// rank. Measured in README "Running on a cluster (MPI)", "### Scaling".
+// than 0 sends each encoded row to rank 0 (RowSender: MPI point-to-point, non-blocking
+// synchronous sends, a bound on the bytes in flight); rank 0 receives them on a thread of
+// its own (RowCollector) and writes them with StudyWriter::write_encoded_row
+// (H5Dwrite_chunk), while its engine computes and writes its own rows. So the file is
+// written by one process through the serial HDF5 API (the MPI build's libhdf5 opened
+// without the MPI-IO driver), with the serial writer's layout, flush order (data, then
+// done marks), write failure handling, kill -9 safety and resume, and computing overlaps
+// writing on every rank. Measured in README "Running on a cluster (MPI)", "### Scaling".
 //
 // Messages (tags): a row (kRowTag: row index, chunk sizes, chunk bytes), the end of a
-// rank's rows (kEndTag), and a stop request (kStopTag: to rank 0 from a rank whose stop
-// flag was set, e.g. by SIGINT; from rank 0 to every rank, carrying the reason), so that a
-// stop on any rank stops all. Nothing here busy-waits: Open MPI's blocking calls spin,
+// rank's rows (kEndTag), a stop request (kStopTag: to rank 0 from a rank whose stop flag
+// was set, e.g. by SIGINT; from rank 0 to every rank, carrying the reason), so that a
+// stop on any rank stops all, and rank 0's final word on how the run ended (kFinalTag). Nothing here busy-waits: Open MPI's blocking calls spin,
 // which on a node whose cores all compute would take a core from the engine, so waits
 // poll with short sleeps.
 //
