@@ -216,7 +216,13 @@ void compute_on_rank0(const Job& job, const grid::Engine& engine, grid::EngineOp
   }
   c->end = c->error ? StopReason::failed : stop->load() ? StopReason::requested : StopReason::none;
   if (collector) {
-    c->end = collector->finish();
+    try {
+      c->end = collector->finish();
+    } catch (const std::exception& e) {  // an MPI call failed: the other ranks cannot be told
+      obs.rank_error(job.rank, job.size, e.what());
+      MPI_Abort(job.comm, 2);  // the file stays as of its last flush
+      throw;
+    }
     if (!c->error) c->error = collector->error();
     c->stats.bytes += collector->stats().bytes;
     c->stats.write_seconds = collector->stats().write_seconds;
