@@ -199,7 +199,7 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
       std::fprintf(stderr,
                    "rank %zu: %.0f rows computed, engine %.2f s; %s %.3f s for %.0f rows, waits %.3f s, "
                    "%.0f bytes compressed\n",
-                   k, a.rows, a.engine_seconds, k == 0 ? "writes" : "sends", a.write_seconds, a.flush_seconds,
+                   k, a.rows, a.engine_seconds, k == 0 ? "writes" : "sends", a.write_seconds, a.rows_moved,
                    a.wait_seconds, a.bytes);
     }
   }

@@ -284,7 +284,6 @@ void gather_figures(const Job& job, const Computed& c, RunReport* rep) {
   for (int k = 0; k < 4; ++k) rep->status_counts[k] = static_cast<std::size_t>(total_counts[k]);
   for (int r = 0; r < job.size; ++r) {
     const double* a = &all[6 * static_cast<std::size_t>(r)];
-    // RankFigures::flush_seconds carries the rows this rank wrote (rank 0) or sent.
     rep->rank_figures.push_back({a[0], a[1], a[2], a[3], a[4], a[5]});
   }
 }

@@ -92,7 +92,12 @@ struct RunStart {
 
 /// Per-rank figures of an MPI run.
 struct RankFigures {
-  double rows = 0, engine_seconds = 0, write_seconds = 0, flush_seconds = 0, wait_seconds = 0, bytes = 0;
+  double rows = 0;            ///< rows this rank computed
+  double engine_seconds = 0;  ///< wall time of its engine
+  double write_seconds = 0;   ///< rank 0: writing rows (its own and received); others: sending them
+  double rows_moved = 0;      ///< rank 0: rows it wrote; others: rows it sent to rank 0
+  double wait_seconds = 0;    ///< waiting for sends to complete / for the writer
+  double bytes = 0;           ///< compressed bytes of its rows
 };
 
 /// Callbacks on the calling thread (MPI: on rank 0, except rank_error). Default: nothing.
