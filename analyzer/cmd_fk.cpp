@@ -5,6 +5,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "analyzer/rod_loads_output.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/model/config.hpp"
 
@@ -34,6 +35,9 @@ Runner register_fk(CLI::App& app) {
     if (!solve_cc(robot, c, &cc, &err, outs.shape_samples)) throw InputError(err);
     const bool ok = vc.summary.ok();
     const Discrepancy d = ok ? discrepancy(vc, cc) : Discrepancy{NAN, NAN, NAN};
+    const RodLoads loads = ok ? rod_loads(robot, vc, opt) : RodLoads{};
+    const Feasibility feas = ok ? evaluate_limits(robot, robot.spec().limits, loads, vc.alpha, vc.conditions.feed)
+                                : Feasibility{false, NAN, LimitKind::none};
     if (f.json) {
       nlohmann::json j;
       j["status"] = to_string(vc.summary.status);
@@ -49,7 +53,9 @@ Runner register_fk(CLI::App& app) {
       for (const auto& r : vc.rings) rings.push_back({{"position", to_json(r.p)}, {"rotation", to_json(r.R)}});
       jvc["rings"] = rings;
       jvc["assumption3_error"] = vc.assumption3_error;
+      put_rod_loads_json(loads, &jvc);
       j["vc"] = jvc;
+      j["limits"] = limits_json(robot, feas);
       j["cc"] = {{"tip_position", to_json(cc.tip.p)}, {"tip_rotation", to_json(cc.tip.R)}};
       j["discrepancy"] = {{"position", d.position}, {"angle", d.angle}, {"shape", d.shape}};
       j["solver"] = summary_json(vc.summary);
@@ -68,6 +74,7 @@ Runner register_fk(CLI::App& app) {
         std::cout << "n(0) [N]: " << fmt_vec(vc.n0, 1.0, 6) << "   m(0) [N mm]: "
                   << fmt_vec(vc.m0, 1e3, 6) << "\n";
         std::cout << "assumption-3 error: " << vc.assumption3_error * 100 << " %\n";
+        print_rod_loads(std::cout, robot, loads, feas);
       }
       std::cout << "solver: " << vc.summary.message << " (" << vc.summary.integrations
                 << " integrations, " << vc.summary.jacobian_evaluations

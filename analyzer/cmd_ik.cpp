@@ -8,6 +8,7 @@
 
 #include "analyzer/commands.hpp"
 #include "analyzer/common.hpp"
+#include "analyzer/rod_loads_output.hpp"
 #include "analyzer/ik_flags.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/solvers/cc_ik.hpp"
@@ -60,6 +61,10 @@ Runner register_ik(CLI::App& app) {
     const double chk_pe = chk_ok ? (cf.p - c.target.p).norm() : NAN;
     const double chk_re = chk_ok && c.target.orientation ? rotation_angle_between(cf.R, c.target.R) : 0.0;
     const bool ok = s.summary.ok();
+    // Rod loads and limits at the IK actuation, from the FK check's solve.
+    const RodLoads loads = chk_ok ? rod_loads(robot, chk, fo) : RodLoads{};
+    const Feasibility feas = chk_ok ? evaluate_limits(robot, robot.spec().limits, loads, chk.alpha, chk.conditions.feed)
+                                    : Feasibility{false, NAN, LimitKind::none};
     if (f.solve.json) {
       nlohmann::json j;
       j["status"] = to_string(s.summary.status);
@@ -86,6 +91,8 @@ Runner register_ik(CLI::App& app) {
       jc["position_error"] = chk_ok ? nlohmann::json(chk_pe) : nlohmann::json(nullptr);
       jc["rotation_error"] = chk_ok ? nlohmann::json(chk_re) : nlohmann::json(nullptr);
       j["check"] = jc;
+      put_rod_loads_json(loads, &j);
+      j["limits"] = limits_json(robot, feas);
       j["cc"] = {{"status", to_string(cc.status)},
                  {"message", cc.message},
                  {"actuation", actuation_json(cc.theta, cc.delta, cc.alpha, cc.rod_displacements)},
@@ -114,6 +121,7 @@ Runner register_ik(CLI::App& app) {
                   << ", position error " << chk_pe << " m";
         if (c.target.orientation) std::cout << ", orientation error " << chk_re << " rad (" << chk_re * deg << " deg)";
         std::cout << "\n";
+        print_rod_loads(std::cout, robot, loads, feas);
       } else if (have) {
         std::cout << "FK check: " << chk.summary.message << "\n";
       }

@@ -21,6 +21,7 @@
 #include "core/model/conditions.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/reference/lumped_rod.hpp"
+#include "core/solvers/rod_loads.hpp"
 #include "core/solvers/stiffness.hpp"
 #include "grids/engine_internal.hpp"
 #include "grids/output_catalogue.hpp"
@@ -32,6 +33,37 @@ namespace {
 
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// A point without a solution is infeasible, nothing binds (margin stays NaN).
+void mark_infeasible(const OutputSlots& C, RowResult* out, std::size_t j) {
+  if (C.feasible < 0) return;
+  out->columns[C.feasible].u8[j] = 0;
+  out->columns[C.binding].u8[j] = static_cast<std::uint8_t>(LimitKind::none);
+}
+
+/// The rod loads [rod] and the limit verdict of point j. `sol` is the converged FK
+/// solution of the point (FK studies) or of its IK actuation (IK studies), or null when
+/// there is none: the point is then infeasible, margin NaN, binding none.
+void store_rod_loads(const OutputSlots& C, const std::vector<std::size_t>& vpp, const Robot& robot,
+                     const FkSolution* sol, const FkOptions& opt, RowResult* out, std::size_t j) {
+  const bool want_loads = C.rod_force >= 0, want_limits = C.feasible >= 0;
+  if (!want_loads && !want_limits) return;
+  const RodLoads loads = sol ? rod_loads(robot, *sol, opt) : RodLoads{};
+  if (want_loads && loads.ok) {
+    double* f = out->columns[C.rod_force].f64.data() + j * vpp[C.rod_force];
+    double* e = out->columns[C.rod_strain].f64.data() + j * vpp[C.rod_strain];
+    double* a = out->columns[C.rod_strain_arc].f64.data() + j * vpp[C.rod_strain_arc];
+    double* p = out->columns[C.rod_stress].f64.data() + j * vpp[C.rod_stress];
+    for (const auto& seg : loads.segments)
+      for (const RodLoad& r : seg) *f++ = r.force, *e++ = r.max_strain, *a++ = r.max_strain_arc, *p++ = r.max_stress;
+  }
+  if (!want_limits) return;
+  const Feasibility fz = sol ? evaluate_limits(robot, robot.spec().limits, loads, sol->alpha, sol->conditions.feed)
+                             : Feasibility{false, kNaN, LimitKind::none};
+  out->columns[C.feasible].u8[j] = fz.feasible ? 1 : 0;
+  out->columns[C.margin].f64[j] = fz.margin;
+  out->columns[C.binding].u8[j] = static_cast<std::uint8_t>(fz.binding);
+}
 
 /// The conditions ramped by lambda in [0, 1] from the straight, unloaded state.
 ResolvedConditions ramped(const ResolvedConditions& rc, double lambda) {
@@ -449,6 +481,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(IkStatus::invalid_input)];
       have_guess = have_cmd_guess = have_stiff_guess = false;
+      mark_infeasible(C, out, j);
       continue;
     }
     if (w.iws_design != design || !w.iws) {
@@ -503,11 +536,15 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     have_guess = ok && study_.cold.warm_start;
     if (have_guess) guess = sol.as_guess();
 
-    if (C.compliance >= 0 && ok) {
-      // The tip compliance at the IK solution: the FK at the IK actuation (chained along
-      // the row), then the implicit-function compliance as in FK studies.
+    const bool need_loads = C.rod_force >= 0 || C.feasible >= 0;
+    if ((C.compliance >= 0 || need_loads) && ok) {
+      // The tip compliance and rod loads at the IK solution: the FK at the IK actuation
+      // (chained along the row), then the implicit-function compliance as in FK studies.
       const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_guess, &have_stiff_guess);
       if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
+      store_rod_loads(C, C.vpp, *robot, f.summary.ok() ? &f : nullptr, study_.solver, out, j);
+    } else if (need_loads) {
+      store_rod_loads(C, C.vpp, *robot, nullptr, study_.solver, out, j);
     }
 
     if (C.cc_status >= 0) {
@@ -588,6 +625,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(SolveStatus::invalid_input)];
       have_guess = false;
+      mark_infeasible(C, out, j);
     };
 
     // The robot of this point (a design combination) and its scales in the workspace.
@@ -700,6 +738,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       }
       put1(C.a3, j, sol.assumption3_error);
       store_compliance(w, *robot, design, sol, out, j);
+      store_rod_loads(C, C.vpp, *robot, &sol, opt, out, j);
       if (C.lumped_k >= 0) {
         const LumpedComparison lc =
             compare_with_lumped_rod(*robot, sol, LumpedRodOptions{}, StiffnessOptions{});
@@ -708,6 +747,8 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
           put1(C.lumped_err, j, lc.match.orientation_error);
         }
       }
+    } else {
+      store_rod_loads(C, C.vpp, *robot, nullptr, opt, out, j);
     }
     // The chain: the next point starts from this one, or cold after a failure.
     have_guess = ok && study_.cold.warm_start;

@@ -37,10 +37,17 @@ bool cc_rods(const Ctx& c) { return c.selection.cc && c.selection.rod_displaceme
 bool cc_command(const Ctx& c) { return c.selection.cc_command; }
 bool cc_command_orientation(const Ctx& c) { return c.selection.cc_command && c.orientation; }
 bool timings(const Ctx& c) { return c.timings; }
+bool rod_loads(const Ctx& c) { return c.selection.rod_loads; }
+bool limits(const Ctx& c) { return c.limits; }
 
 constexpr const char* kCompliance =
     "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
     "(blocks in m/N, m/(N m), rad/N, rad/(N m))";
+constexpr const char* kFeasible = "VC solve within every limit of the robot config (0 when not converged)";
+constexpr const char* kMargin =
+    "smallest relative limit margin (limit - value)/limit; feed: 1 - |l - centre|/half-width; < 0 violated";
+constexpr const char* kBinding = "the limit with the smallest margin";
+
 constexpr const char* kMinEigenvalue =
     "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)";
 
@@ -89,6 +96,16 @@ const OutputEntry kOutputs[] = {
      &S::cmd_pos_err},
     {IK, "cc_command_rotation_error", F64, "", "rad", "VC robot commanded with the CC IK actuation: orientation error",
      cc_command_orientation, &S::cmd_rot_err},
+    {IK, "rod_force", F64, "rod", "N", "VC axial rod force EA eps at the IK actuation (tension > 0)", rod_loads,
+     &S::rod_force},
+    {IK, "rod_max_strain", F64, "rod", "1",
+     "VC largest rod surface strain |eps| + d/2 |u| along the rod at the IK actuation", rod_loads, &S::rod_strain},
+    {IK, "rod_max_strain_arc", F64, "rod", "m", "arc length s where the largest rod surface strain occurs",
+     rod_loads, &S::rod_strain_arc},
+    {IK, "rod_max_stress", F64, "rod", "Pa", "E times the largest rod surface strain", rod_loads, &S::rod_stress},
+    {IK, "feasible", U8, "", "", kFeasible, limits, &S::feasible, OutputFlags::feasible},
+    {IK, "limit_margin", F64, "", "1", kMargin, limits, &S::margin},
+    {IK, "binding_limit", U8, "", "", kBinding, limits, &S::binding, OutputFlags::limit},
     // ---- FK studies ----
     {FK, "status", U8, "", "", "solver status of the VC forward kinematics", nullptr, &S::status, OutputFlags::status},
     {FK, "iterations", I32, "", "1", "solver iterations (all attempts at the point)", solver, &S::iterations},
@@ -118,6 +135,15 @@ const OutputEntry kOutputs[] = {
      &S::lumped_k},
     {FK, "lumped_couple_error", F64, "", "rad", "lumped rod: tip orientation error of the matched actuation couple",
      lumped, &S::lumped_err},
+    {FK, "rod_force", F64, "rod", "N", "VC axial rod force EA eps (tension > 0)", rod_loads, &S::rod_force},
+    {FK, "rod_max_strain", F64, "rod", "1", "VC largest rod surface strain |eps| + d/2 |u| along the rod", rod_loads,
+     &S::rod_strain},
+    {FK, "rod_max_strain_arc", F64, "rod", "m", "arc length s where the largest rod surface strain occurs",
+     rod_loads, &S::rod_strain_arc},
+    {FK, "rod_max_stress", F64, "rod", "Pa", "E times the largest rod surface strain", rod_loads, &S::rod_stress},
+    {FK, "feasible", U8, "", "", kFeasible, limits, &S::feasible, OutputFlags::feasible},
+    {FK, "limit_margin", F64, "", "1", kMargin, limits, &S::margin},
+    {FK, "binding_limit", U8, "", "", kBinding, limits, &S::binding, OutputFlags::limit},
     // ---- Disk studies: the VCM against the discrete-disk model (grids/disk_rows.cpp). A
     // discrepancy is NaN unless both models converged, a disk output unless the disk model did.
     {DK, "status", U8, "", "",
@@ -221,7 +247,7 @@ OutputContext context(const Study& s) {
       if (p.target == Target::feed) feed_free = false;
       if (p.target == Target::base_rotation) phi_free = false;
     }
-  return {s.outputs, s.disk.timings, s.ik.orientation, feed_free, phi_free};
+  return {s.outputs, s.disk.timings, s.ik.orientation, feed_free, phi_free, s.robot.limits.any()};
 }
 
 /// Appends the trailing dimensions in `names` that the layout does not have yet (first
@@ -318,6 +344,12 @@ StudySchema output_layout(const Study& s) {
       v.extra_attrs.emplace_back("flag_values", std::vector<std::uint8_t>{0, 1, 2, 3, 4});
       v.extra_attrs.emplace_back("flag_meanings",
                                  std::string("none vcm_guess warm_start warm_continuation straight_continuation"));
+    } else if (e.flags == OutputFlags::feasible) {
+      v.extra_attrs.emplace_back("flag_values", std::vector<std::uint8_t>{0, 1});
+      v.extra_attrs.emplace_back("flag_meanings", std::string("infeasible feasible"));
+    } else if (e.flags == OutputFlags::limit) {
+      v.extra_attrs.emplace_back("flag_values", std::vector<std::uint8_t>{0, 1, 2, 3, 4, 5});
+      v.extra_attrs.emplace_back("flag_meanings", std::string(kLimitKindMeanings));
     }
   }
   // One variable per zipped parameter after the first of its axis.

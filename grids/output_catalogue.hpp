@@ -31,6 +31,9 @@ struct OutputSlots {
   int cc_tip = -1, cc_rot = -1, cc_shape = -1;
   int d_pos = -1, d_ang = -1, d_shape = -1, a3 = -1;
   int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
+  // Rod loads and limits (FK and IK studies)
+  int rod_force = -1, rod_strain = -1, rod_strain_arc = -1, rod_stress = -1, feasible = -1, margin = -1,
+      binding = -1;
   // IK studies
   int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
   int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,
@@ -49,6 +52,7 @@ struct OutputContext {
   bool orientation;  ///< IK: full-pose targets
   bool feed_free;    ///< IK: the feed is an unknown (no fixed value, no axis)
   bool phi_free;     ///< IK: the base rotation is an unknown
+  bool limits;       ///< the study's robot has limits (feasible, limit_margin, binding_limit)
 };
 
 /// CF flag attributes of an output.
@@ -57,6 +61,8 @@ enum class OutputFlags {
   status,     ///< flag_values 0..3, flag_meanings the status names of the study kind
   stability,  ///< flag_values 0, 1: "unstable stable"
   disk_start, ///< flag_values 0..4: how the disk solve converged (DiskSolution::Start)
+  feasible,   ///< flag_values 0, 1: "infeasible feasible"
+  limit,      ///< flag_values 0..5: the binding limit (LimitKind, core/model/robot_limits.hpp)
 };
 
 /// One output variable.

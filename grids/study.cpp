@@ -313,12 +313,12 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
     for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3", "lumped"}) {
       if (k == fk_only) {
         o.at(k).fail("output '" + k + "' belongs to FK studies; an IK study stores: solver, tip, "
-                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness");
+                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness, rod_loads");
       }
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command",
-                "stiffness"});
+                "stiffness", "rod_loads"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -328,6 +328,7 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
   s.cc = o.boolean_or("cc", s.cc);
   s.cc_command = o.boolean_or("cc_command", s.cc_command);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
+  s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
   if (s.cc_command && !s.cc) {
     o.at("cc_command").fail("cc_command commands the VC robot with the CC IK's actuation, so it needs "
                             "the CC IK: expected cc: true as well (or cc_command: false)");
@@ -441,7 +442,7 @@ void read_outputs(const YamlNode& o, Study* study) {
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
-                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped"});
+                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped", "rod_loads"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -465,6 +466,7 @@ void read_outputs(const YamlNode& o, Study* study) {
   s.assumption3 = o.boolean_or("assumption3", s.assumption3);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
   s.lumped = o.boolean_or("lumped", s.lumped);
+  s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
   if (s.lumped) {
     // The comparison of the paper's Fig. 7(a.2) is defined for one segment without a stem.
     const std::size_t n = study->robot.segments.size();

@@ -86,6 +86,9 @@ struct OutputSelection {
   /// lumped_directional_stiffness [xyz], lumped_couple_error: the lumped Cosserat rod bent
   /// to the same tip orientation (core/reference/lumped_rod.hpp; one-segment robots at feed 0)
   bool lumped = false;
+  /// rod_force, rod_max_strain, rod_max_strain_arc, rod_max_stress [rod]
+  /// (core/solvers/rod_loads.hpp; in IK studies at the FK solution of the IK actuation)
+  bool rod_loads = false;
   // IK studies only.
   bool actuation = true;    ///< theta, delta [segment] and (when free) feed, base_rotation
   /// cc_command_position_error, cc_command_rotation_error: how far the VC robot's target

@@ -521,6 +521,50 @@ std::vector<RodSpec> read_rods(const YamlNode& rods, const std::string& key, Ori
   throw InputError(out);
 }
 
+/// One positive limit value of dimension `dim` (a limit of 0 or below would make every
+/// point infeasible, which is never what a designer means).
+double read_positive_limit(const YamlNode& n, Dimension dim) {
+  const double v = n.as_quantity(dim);
+  if (!(v > 0)) {
+    n.fail("expected a positive " + dimension_name(dim) + " limit, got \"" + n.scalar_text() + "\"");
+  }
+  return v;
+}
+
+/// The limits that may differ per segment; `where` is robot-wide or one segment's map.
+SegmentLimits read_segment_limits(const YamlNode& n) {
+  SegmentLimits s;
+  if (const auto v = n.find("rod_strain")) s.rod_strain = read_positive_limit(*v, Dimension::dimensionless);
+  if (const auto v = n.find("rod_force")) s.rod_force = read_positive_limit(*v, Dimension::force);
+  if (const auto v = n.find("rod_displacement")) s.rod_displacement = read_positive_limit(*v, Dimension::length);
+  if (const auto v = n.find("bend_angle")) s.bend_angle = read_positive_limit(*v, Dimension::angle);
+  return s;
+}
+
+/// The robot-wide `limits:` map (README "Limits"): the per-segment limits and the feed range.
+void read_robot_limits(const YamlNode& n, RobotLimits* limits) {
+  n.expect_map();
+  n.check_keys({"rod_strain", "rod_force", "rod_displacement", "feed", "bend_angle"});
+  limits->all = read_segment_limits(n);
+  if (const auto f = n.find("feed")) {
+    const std::vector<double> v = f->as_quantity_list(Dimension::length);
+    if (v.size() != 2 || !(v[0] >= 0) || !(v[1] >= v[0])) {
+      f->fail("expected the allowed feed as [min, max] with 0 <= min <= max (e.g. [0mm, 80mm]), got " +
+              std::to_string(v.size()) + " value(s)" +
+              (v.size() == 2 ? " [" + format_exact(v[0]) + " m, " + format_exact(v[1]) + " m]" : std::string()));
+    }
+    limits->feed = std::array<double, 2>{v[0], v[1]};
+  }
+}
+
+/// A segment's `limits:` override (the feed is the robot's, not a segment's).
+SegmentLimits read_segment_override(const YamlNode& n) {
+  n.expect_map();
+  if (n.has("feed")) n.at("feed").fail("the feed range is a robot-wide limit: set it in the top-level limits map");
+  n.check_keys({"rod_strain", "rod_force", "rod_displacement", "bend_angle"});
+  return read_segment_limits(n);
+}
+
 }  // namespace
 
 RobotSpec parse_robot_node(const YamlNode& node) {
@@ -529,7 +573,7 @@ RobotSpec parse_robot_node(const YamlNode& node) {
               "end_effector_length, base_rotation");
   }
   node.expect_map();
-  node.check_keys({"name", "rod", "segments", "stem", "end_effector_length", "base_rotation"});
+  node.check_keys({"name", "rod", "segments", "stem", "end_effector_length", "base_rotation", "limits"});
   Origins origins;
   RobotSpec spec;
   spec.name = node.string_or("name", "robot");
@@ -545,7 +589,7 @@ RobotSpec parse_robot_node(const YamlNode& node) {
     const YamlNode& s = seg_nodes[i];
     const std::string key = "segments[" + std::to_string(i) + "]";
     s.expect_map();
-    s.check_keys({"length", "rod_total_length", "rod", "rods"});
+    s.check_keys({"length", "rod_total_length", "rod", "rods", "limits"});
     origins.note(key, s);
     SegmentSpec seg;
     const YamlNode length = s.at("length");
@@ -587,6 +631,10 @@ RobotSpec parse_robot_node(const YamlNode& node) {
 
     seg.rods = read_rods(s.at("rods"), key + ".rods", origins);
     spec.segments.push_back(std::move(seg));
+    if (const auto lim = s.find("limits")) {
+      spec.limits.segments.resize(seg_nodes.size());
+      spec.limits.segments[i] = read_segment_override(*lim);
+    }
   }
 
   if (const auto stem = node.find("stem")) {
@@ -612,6 +660,7 @@ RobotSpec parse_robot_node(const YamlNode& node) {
     spec.end_effector_length = ee->as_quantity(Dimension::length);
     origins.note("end_effector_length", *ee);
   }
+  if (const auto lim = node.find("limits")) read_robot_limits(*lim, &spec.limits);
   if (const auto phi = node.find("base_rotation")) {
     spec.default_base_rotation = phi->as_quantity(Dimension::angle);
     origins.note("base_rotation", *phi);
@@ -641,6 +690,35 @@ Robot load_robot(const std::string& path_or_empty) {
   return Robot(load_robot_file(path_or_empty), path_or_empty);
 }
 
+namespace {
+
+/// The set fields of `s` as "key: value" items (SI), comma separated.
+std::string limit_items(const SegmentLimits& s) {
+  std::string out;
+  const auto item = [&out](const char* key, const std::optional<double>& v) {
+    if (v) out += (out.empty() ? "" : ", ") + std::string(key) + ": " + format_exact(*v);
+  };
+  item("rod_strain", s.rod_strain);
+  item("rod_force", s.rod_force);
+  item("rod_displacement", s.rod_displacement);
+  item("bend_angle", s.bend_angle);
+  return out;
+}
+
+/// The limits (written only when some are set, so that robots without limits keep their
+/// provenance text).
+void emit_limits(const RobotLimits& l, std::ostringstream& os) {
+  if (!l.any()) return;
+  std::string all = limit_items(l.all);
+  if (l.feed) {
+    all += (all.empty() ? "" : ", ") + std::string("feed: [") + format_exact((*l.feed)[0]) + ", " +
+           format_exact((*l.feed)[1]) + "]";
+  }
+  os << "limits: {" << all << "}  # [1], [N], [m], [rad]; feed [m]\n";
+}
+
+}  // namespace
+
 std::string emit_robot_yaml(const RobotSpec& spec) {
   const auto num = [](double v) { return format_exact(v); };
   YAML::Emitter name;
@@ -649,7 +727,8 @@ std::string emit_robot_yaml(const RobotSpec& spec) {
   os << "# Robot as resolved by vcmap; every value in SI units (m, rad, Pa, N*m^2).\n"
      << "name: " << name.c_str() << "\n"
      << "segments:\n";
-  for (const SegmentSpec& s : spec.segments) {
+  for (std::size_t i = 0; i < spec.segments.size(); ++i) {
+    const SegmentSpec& s = spec.segments[i];
     os << "  - length: " << num(s.length) << "  # [m]\n"
        << "    rod_total_length: " << num(s.rod_total_length) << "  # [m]\n"
        << "    rod: {diameter: " << num(s.material.diameter) << ", E: " << num(s.material.E)
@@ -659,11 +738,15 @@ std::string emit_robot_yaml(const RobotSpec& spec) {
       os << "      - {angle: " << num(r.angle) << ", pitch_radius: " << num(r.pitch_radius)
          << "}\n";
     }
+    if (i < spec.limits.segments.size() && spec.limits.segments[i].any()) {
+      os << "    limits: {" << limit_items(spec.limits.segments[i]) << "}\n";
+    }
   }
   os << "stem: {bending_stiffness: " << num(spec.stem.bending_stiffness)
      << ", feed: " << num(spec.stem.default_feed) << "}  # [N*m^2], [m]\n"
      << "end_effector_length: " << num(spec.end_effector_length) << "  # [m]\n"
      << "base_rotation: " << num(spec.default_base_rotation) << "  # [rad]\n";
+  emit_limits(spec.limits, os);
   return os.str();
 }
 

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "core/model/robot_limits.hpp"
+
 namespace vcmap {
 
 /// Thrown only at the input boundary (building a Robot, loading a config). The message
@@ -55,6 +57,7 @@ struct RobotSpec {
   StemSpec stem;
   double end_effector_length = 0.0;   ///< L_ee [m]
   double default_base_rotation = 0.0; ///< phi used when a solve gives none [rad]
+  RobotLimits limits;                 ///< operating limits (optional; README "Limits")
 };
 
 /// Precomputed per-segment constants used by the right-hand side. The rod sums turn

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/solvers/shooting.hpp"
 
@@ -72,6 +73,51 @@ RodLoads rod_loads(const Robot& robot, const FkSolution& sol, const FkOptions& o
     return {};
   }
   return rod_loads_from_curvature(robot, sol.mu, kmax, karc);
+}
+
+Feasibility evaluate_limits(const Robot& robot, const RobotLimits& limits, const RodLoads& loads,
+                            const std::vector<Eigen::Vector2d>& alpha, double feed) {
+  Feasibility f;
+  f.margin = std::numeric_limits<double>::infinity();
+  // Keeps the smallest margin; the first limit wins a tie (catalogue order of LimitKind).
+  auto consider = [&f](double margin, LimitKind kind) {
+    if (margin < f.margin) f.margin = margin, f.binding = kind;
+  };
+  const int n = robot.num_segments();
+  std::vector<double> theta, delta;
+  configuration_from_alpha(alpha, &theta, &delta);
+  const std::vector<Eigen::VectorXd> q = rod_displacements_from_alpha(robot, alpha);
+  for (int k = 0; k < n; ++k) {
+    const SegmentLimits lim = limits.of(k);
+    if ((lim.rod_strain || lim.rod_force) && (!loads.ok || loads.segments.size() != static_cast<std::size_t>(n))) {
+      return {false, std::numeric_limits<double>::quiet_NaN(), LimitKind::none};
+    }
+    double strain = 0, force = 0;
+    if (loads.ok) {
+      for (const RodLoad& r : loads.segments[k]) {
+        strain = std::max(strain, r.max_strain);
+        force = std::max(force, std::abs(r.force));
+      }
+    }
+    if (lim.rod_strain) consider((*lim.rod_strain - strain) / *lim.rod_strain, LimitKind::rod_strain);
+    if (lim.rod_force) consider((*lim.rod_force - force) / *lim.rod_force, LimitKind::rod_force);
+    if (lim.rod_displacement) {
+      const double qmax = q[k].size() ? q[k].cwiseAbs().maxCoeff() : 0.0;
+      consider((*lim.rod_displacement - qmax) / *lim.rod_displacement, LimitKind::rod_displacement);
+    }
+    if (k == 0 && limits.feed) {
+      const double lo = (*limits.feed)[0], hi = (*limits.feed)[1];
+      const double half = 0.5 * (hi - lo), centre = 0.5 * (hi + lo);
+      // A zero-width range admits exactly one feed: margin 0 there, -inf elsewhere.
+      const double m = half > 0 ? 1 - std::abs(feed - centre) / half
+                                : (feed == lo ? 0.0 : -std::numeric_limits<double>::infinity());
+      consider(m, LimitKind::feed);
+    }
+    if (lim.bend_angle) consider((*lim.bend_angle - theta[k]) / *lim.bend_angle, LimitKind::bend_angle);
+  }
+  f.feasible = !(f.margin < 0);  // +inf (no limits) and 0 (on a limit) are feasible
+  if (std::isnan(f.margin)) f.feasible = false;
+  return f;
 }
 
 }  // namespace vcmap

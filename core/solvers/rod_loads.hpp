@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/model/robot.hpp"
+#include "core/model/robot_limits.hpp"
 #include "core/solvers/fk.hpp"
 
 namespace vcmap {
@@ -36,5 +37,22 @@ RodLoads rod_loads(const Robot& robot, const FkSolution& sol, const FkOptions& o
 /// arc position, for callers that already integrated: kappa_max[i] = max |u| in region i.
 RodLoads rod_loads_from_curvature(const Robot& robot, const std::vector<Eigen::Vector2d>& mu,
                                   const std::vector<double>& kappa_max, const std::vector<double>& kappa_arc);
+
+/// How a solve stands against the robot's limits (README "Limits").
+struct Feasibility {
+  bool feasible = false;
+  /// Smallest relative margin over all limits: (limit - value) / limit for the upper
+  /// limits, 1 - |l - centre| / half-width for the feed range; negative when violated,
+  /// +inf without limits, NaN when it cannot be evaluated.
+  double margin = 0;
+  LimitKind binding = LimitKind::none;  ///< the limit with the smallest margin (first on ties)
+};
+
+/// Evaluates `limits` for a solve of `robot` with actuation `alpha` (rod displacements
+/// q = Q alpha; bend angles theta_i from configuration_from_alpha) and feed `feed`, and
+/// the rod loads `loads` of that solve (needed only for rod_strain and rod_force limits:
+/// without valid loads the point is infeasible with margin NaN).
+Feasibility evaluate_limits(const Robot& robot, const RobotLimits& limits, const RodLoads& loads,
+                            const std::vector<Eigen::Vector2d>& alpha, double feed);
 
 }  // namespace vcmap
