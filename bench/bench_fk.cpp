@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "core/solvers/fk.hpp"
+#include "core/solvers/rod_loads.hpp"
 #include "core/model/robot.hpp"
 
 namespace vcmap {
@@ -158,6 +159,25 @@ void BM_fk_integration(benchmark::State& st) {
   }
 }
 
+/// Rod loads and the limit verdict of a converged solve (core/solvers/rod_loads.hpp: one
+/// recording integration plus O(rods) work), the extra cost per point of outputs.rod_loads;
+/// README "Performance" gives it as a fraction of BM_fk_warm, measured in the same run.
+void BM_rod_loads(benchmark::State& st) {
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  const FkOptions o;
+  const FkSolution sol = solve_fk(robot, ws, bench_conditions(50), nullptr, o);
+  RobotLimits lim;
+  lim.all.rod_strain = 0.04;
+  lim.all.rod_displacement = 12e-3;
+  for (auto _ : st) {
+    const RodLoads L = rod_loads(robot, sol, o);
+    const Feasibility f = evaluate_limits(robot, lim, L, sol.alpha, sol.conditions.feed);
+    benchmark::DoNotOptimize(L.segments.data());
+    benchmark::DoNotOptimize(f.margin);
+  }
+}
+
 void BM_fk_paper_100(benchmark::State& st) { run_cold(st, paper_options(100)); }
 /// The step count at which the paper's method reaches 10 um on this configuration
 /// (README, "Convergence study").
@@ -172,6 +192,7 @@ BENCHMARK(BM_fk_warm)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_cold_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_warm_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_integration)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_rod_loads)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_100)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_10um)->Unit(benchmark::kMillisecond);
 
