@@ -40,6 +40,25 @@ std::vector<std::string> words(const std::string& s) {
   return out;
 }
 
+/// Points of done rows with status 0 and feasible == 1 (studies of a robot with limits).
+/// Damaged rows are left out (read_info counts them).
+void count_feasible(const StudyState& state, const StudySchema& s, const std::string& status, StudyInfo* info) {
+  const auto it = std::find_if(s.variables.begin(), s.variables.end(),
+                               [](const Variable& v) { return v.name == "feasible"; });
+  if (it == s.variables.end() || s.values_per_point(*it) != 1) return;
+  RowReader st(state.file, status), fe(state.file, "feasible");
+  long long n = 0;
+  for (std::size_t row = 0; row < state.done.size(); ++row) {
+    if (!state.done[row]) continue;
+    try {
+      const std::vector<double> a = st.row(row).values, b = fe.row(row).values;
+      for (std::size_t j = 0; j < a.size() && j < b.size(); ++j) n += (a[j] == 0 && b[j] == 1);
+    } catch (const H5Error&) {
+    }
+  }
+  info->converged_feasible = n;
+}
+
 }  // namespace
 
 StudyInfo read_info(const fs::path& path, const InfoOptions& options) {
@@ -112,6 +131,8 @@ StudyInfo read_info(const fs::path& path, const InfoOptions& options) {
       if (value == static_cast<std::int64_t>(fill_value(it->type))) meaning = "not_written";
       info.status_counts.push_back({value, meaning, count});
     }
+    info.ik_status = std::find(meanings.begin(), meanings.end(), "unreachable") != meanings.end();
+    count_feasible(state, s, it->name, &info);
   }
   return info;
 }
@@ -189,6 +210,11 @@ std::string format_info(const StudyInfo& info, const InfoOptions& options) {
       if (c.value != 0) failed += c.count;
     }
     o << "  failed (status != 0): " << failed << " of " << info.points_done << "\n";
+    if (info.converged_feasible >= 0) {
+      const auto n = static_cast<std::size_t>(info.converged_feasible);
+      o << "  " << (info.ik_status ? "reachable and feasible" : "converged and feasible") << " (limits): " << n
+        << " of " << info.points_done << " (" << percent(n, info.points_done) << ")\n";
+    }
   }
   return o.str();
 }

@@ -50,6 +50,10 @@ struct StudyInfo {
   /// Rows marked done whose status cannot be read back (missing, or failing their
   /// checksum): damaged; a resume recomputes them. Not in status_counts.
   std::size_t rows_damaged = 0;
+  /// Studies of a robot with limits (a `feasible` variable): points of done rows that
+  /// converged (IK: are reachable) and are feasible; -1 without such a variable.
+  long long converged_feasible = -1;
+  bool ik_status = false;  ///< the status meanings are the IK's (converged = reachable)
   bool mask_damaged = false;  ///< the done mask fails its checksum (StudyState::mask_damaged)
   std::uintmax_t file_bytes = 0;
 };
