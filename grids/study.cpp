@@ -335,12 +335,33 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
   }
 }
 
+/// ik.respect_limits: the robot's rod displacement and feed limits become box constraints
+/// of the IK (IkOptions::max_rod_displacement, min_feed, max_feed; README "Limits").
+void apply_limits(const YamlNode& n, const RobotSpec& robot, IkOptions* o) {
+  const RobotLimits& limits = robot.limits;
+  const int segments = static_cast<int>(robot.segments.size());
+  std::vector<double> qmax(segments, std::numeric_limits<double>::infinity());
+  bool any = false;
+  for (int i = 0; i < segments; ++i) {
+    if (const auto q = limits.of(i).rod_displacement) qmax[i] = *q, any = true;
+  }
+  if (!any && !limits.feed) {
+    n.fail("respect_limits: true needs a rod_displacement or feed limit in the robot's limits map "
+           "(the IK bounds those two; the other limits are reported per point)");
+  }
+  if (any) o->max_rod_displacement = qmax;
+  if (limits.feed) {
+    o->min_feed = (*limits.feed)[0];
+    o->max_feed = std::min(o->max_feed, (*limits.feed)[1]);
+  }
+}
+
 /// The `ik:` section: target, orientation, frame, fixed/free feed and base rotation, IK options.
 void read_ik(const YamlNode& k, Study* s) {
   k.expect_map();
   k.check_keys({"target", "orientation", "frame", "feed", "base_rotation", "max_feed", "method",
                 "position_tolerance", "rotation_tolerance", "max_iterations", "integrator",
-                "steps_per_region", "continuation", "refine", "orientation_weight"});
+                "steps_per_region", "continuation", "refine", "orientation_weight", "respect_limits"});
   IkStudy& ik = s->ik;
   IkOptions& o = ik.options;
   if (const auto t = k.find("target")) {
@@ -392,6 +413,7 @@ void read_ik(const YamlNode& k, Study* s) {
     o.max_feed = n->as_quantity(Dimension::length);
     if (!(o.max_feed >= 0)) n->fail("max_feed = " + written(*n) + " is invalid: expected a length >= 0");
   }
+  if (const auto n = k.find("respect_limits"); n && n->as_bool()) apply_limits(*n, s->robot, &o);
   if (const auto n = k.find("method")) {
     const std::string m = n->as_choice({"auto", "tip_to_base", "dls"});
     o.method = m == "auto" ? IkMethod::automatic : m == "tip_to_base" ? IkMethod::tip_to_base

@@ -10,6 +10,7 @@
 
 #include "core/model/config.hpp"
 #include "core/solvers/fk.hpp"
+#include "core/solvers/ik.hpp"
 #include "core/solvers/rod_loads.hpp"
 #include "grids/engine.hpp"
 #include "grids/study.hpp"
@@ -248,6 +249,99 @@ TEST(LimitsStudy, IkStudyStoresTheVerdictAndUnreachablePointsAreInfeasible) {
   EXPECT_LT(reachable, 7);
   EXPECT_GT(feasible, 0);
   EXPECT_LT(feasible, reachable);
+}
+
+}  // namespace
+}  // namespace vcmap
+
+namespace vcmap {
+namespace {
+
+TEST(LimitsIk, RespectLimitsNeverReturnsAnActuationOutsideTheBox) {
+  // Bounds of 0.3 mm on every rod and a feed range of [5 mm, 20 mm]: for targets near and
+  // far, converged or not, the returned actuation stays inside; without the bounds some of
+  // the same targets need more.
+  const Robot robot(paper_robot_spec());
+  IkWorkspace ws(robot);
+  IkOptions bounded;
+  bounded.max_rod_displacement = {0.3e-3, 0.3e-3};
+  bounded.min_feed = 5e-3;
+  bounded.max_feed = 20e-3;
+  int outside_unbounded = 0, converged = 0;
+  for (double x : {0.0, 5e-3, 15e-3, 30e-3, 50e-3}) {
+    for (double z : {75e-3, 85e-3, 95e-3}) {
+      IkConditions c;
+      c.target.p = {x, 0.3 * x, z};
+      c.target.orientation = false;
+      const IkSolution s = solve_ik(robot, ws, c, nullptr, bounded);
+      ASSERT_NE(s.summary.status, IkStatus::invalid_input) << s.summary.message;
+      ASSERT_EQ(s.alpha.size(), 2u);
+      EXPECT_EQ(s.summary.method, IkMethod::damped_least_squares);
+      for (const Eigen::VectorXd& q : rod_displacements_from_alpha(robot, s.alpha))
+        EXPECT_LE(q.cwiseAbs().maxCoeff(), 0.3e-3 * (1 + 1e-12)) << x << ", " << z;
+      EXPECT_GE(s.feed, 5e-3 * (1 - 1e-12));
+      EXPECT_LE(s.feed, 20e-3 * (1 + 1e-12));
+      converged += s.summary.ok();
+      const IkSolution u = solve_ik(robot, ws, c, nullptr, IkOptions{});
+      if (!u.summary.ok()) continue;
+      double qmax = 0;
+      for (const Eigen::VectorXd& q : rod_displacements_from_alpha(robot, u.alpha))
+        qmax = std::max(qmax, q.cwiseAbs().maxCoeff());
+      outside_unbounded += qmax > 0.3e-3 || u.feed < 5e-3 || u.feed > 20e-3;
+    }
+  }
+  EXPECT_GT(converged, 0);          // the box leaves a workspace
+  EXPECT_GT(outside_unbounded, 0);  // and the bounds are active for some targets
+}
+
+TEST(LimitsIk, TipToBaseRefusesBoundsAndStudiesNeedALimitToRespect) {
+  const Robot robot(paper_robot_spec());
+  IkWorkspace ws(robot);
+  IkOptions o;
+  o.method = IkMethod::tip_to_base;
+  o.max_rod_displacement = {1e-3, 1e-3};
+  IkConditions c;
+  c.target.p = {0, 0, 90e-3};
+  EXPECT_EQ(solve_ik(robot, ws, c, nullptr, o).summary.status, IkStatus::invalid_input);
+  const std::string text = study_with_limits("{rod_strain: 4%}",
+                                             "kind: ik\nik: {respect_limits: true}\n"
+                                             "axes: [{param: target_x, values: [0mm]}]\n");
+  try {
+    grid::load_study_yaml(text, "ik.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ik.yaml:9: key ik.respect_limits: respect_limits: true needs"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(LimitsIk, StudyWithRespectLimitsStoresOnlyActuationsInsideTheBox) {
+  using grid::Engine;
+  const Engine e(grid::load_study_yaml(
+      study_with_limits("{rod_displacement: 0.4mm, feed: [0mm, 30mm]}",
+                        "kind: ik\nik: {target: {position: [0mm, 0mm, 85mm]}, orientation: free, respect_limits: true}\n"
+                        "outputs: {rod_displacements: true}\n"
+                        "axes: [{param: target_x, linspace: [0mm, 60mm, 7]}]\n"),
+      "limits.yaml"));
+  const auto rows = grid::testing::run_rows(e, grid::Backend::tbb, 1);
+  const grid::RowResult& r = rows.at(0);
+  const int q = e.layout().index("rod_displacement"), feed = e.layout().index("feed");
+  const int feas = e.layout().index("feasible"), st = e.layout().index("status");
+  ASSERT_GE(q, 0);
+  ASSERT_GE(feed, 0);
+  int converged = 0;
+  for (std::size_t j = 0; j < 7; ++j) {
+    for (std::size_t k = 0; k < 8; ++k) EXPECT_LE(std::abs(r.columns[q].f64[8 * j + k]), 0.4e-3 * (1 + 1e-12));
+    EXPECT_LE(r.columns[feed].f64[j], 30e-3 * (1 + 1e-12));
+    EXPECT_GE(r.columns[feed].f64[j], 0.0);
+    if (r.columns[st].u8[j] == 0) {
+      ++converged;
+      EXPECT_EQ(r.columns[feas].u8[j], 1) << j;  // inside the box by construction
+    }
+  }
+  EXPECT_GT(converged, 0);
+  EXPECT_LT(converged, 7);
 }
 
 }  // namespace

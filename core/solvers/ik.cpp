@@ -575,7 +575,14 @@ class Dls {
     return nr_ == 3 || r.tail<3>().norm() <= o_.rotation_tolerance;
   }
   void project(Eigen::VectorXd* z) const {
-    if (!c_.feed) (*z)[2 * n_] = std::clamp((*z)[2 * n_], 0.0, o_.max_feed / Lw_);
+    if (!c_.feed) (*z)[2 * n_] = std::clamp((*z)[2 * n_], o_.min_feed / Lw_, o_.max_feed / Lw_);
+    // Rod displacement box (respect_limits): q_i = Q_i alpha_i is linear, so scaling alpha_i
+    // by q_max / max_j |q_ij| puts the largest rod on the bound and keeps the direction.
+    for (int i = 0; i < n_ && static_cast<std::size_t>(i) < o_.max_rod_displacement.size(); ++i) {
+      const double qmax = o_.max_rod_displacement[i];
+      const double q = (robot_.segment(i).Q * z->segment<2>(2 * i)).cwiseAbs().maxCoeff();
+      if (q > qmax) z->segment<2>(2 * i) *= qmax / q;
+    }
   }
   void accept() {
     cur_ = trial_;
@@ -639,6 +646,7 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
   if (seed) prob->seed(*seed);
   numerics::LmSettings ls = dls_settings(o);
   Eigen::VectorXd z = prob->pack(alpha0, feed0, phi0), r;
+  prob->project(&z);  // a guess outside the bounds (e.g. the CC answer) starts on them
   Eigen::MatrixXd J;
   numerics::LmStats st;
   numerics::LmEnd end = numerics::levenberg_marquardt(*prob, ls, &z, &r, &J, false, false, &st);
@@ -987,7 +995,13 @@ IkSolution solve_ik(const Robot& robot, IkWorkspace& ws, const IkConditions& c, 
   const bool t2b_applies = n == 2 && c.target.orientation && !c.feed && !c.base_rotation;
   IkMethod method = o.method;
   if (method == IkMethod::automatic) {
-    method = t2b_applies ? IkMethod::tip_to_base : IkMethod::damped_least_squares;
+    // Bounds on the actuation are box constraints of the damped least squares; the
+    // tip-to-base shooting has the actuation as an output and cannot honour them.
+    method = t2b_applies && !o.has_bounds() ? IkMethod::tip_to_base : IkMethod::damped_least_squares;
+  }
+  if (method == IkMethod::tip_to_base && o.has_bounds()) {
+    return invalid("method tip_to_base cannot bound the rod displacements or the feed from below "
+                   "(use damped_least_squares or auto)");
   }
   if (method == IkMethod::tip_to_base && !t2b_applies) {
     return invalid("method tip_to_base needs 2 segments, a full pose target and free feed and base "

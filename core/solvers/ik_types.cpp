@@ -66,6 +66,12 @@ bool IkOptions::IsValid(std::string* error) const {
   if (!(max_feed >= 0)) {
     return bad("max_feed = " + num(max_feed) + " m is invalid: expected a length >= 0 (inf = no bound)");
   }
+  if (!(min_feed >= 0) || !(min_feed <= max_feed)) {
+    return bad("min_feed = " + num(min_feed) + " m is invalid: expected 0 <= min_feed <= max_feed");
+  }
+  for (double q : max_rod_displacement) {
+    if (!(q > 0)) return bad("max_rod_displacement = " + num(q) + " m is invalid: expected > 0 (inf = no bound)");
+  }
   if (!(orientation_weight >= 0) || !std::isfinite(orientation_weight)) {
     return bad("orientation_weight = " + num(orientation_weight) +
                " m/rad is invalid: expected >= 0 (0 = the robot's flexible length)");

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <limits>
+#include <vector>
 #include <optional>
 #include <string>
 
@@ -96,6 +97,14 @@ struct IkOptions {
   /// unbounded stem many far targets are reachable by bending a long stem; the paper's
   /// robot fed 0 to 80 mm. A feed at the bound with the target missed is unreachable.
   double max_feed = std::numeric_limits<double>::infinity();
+  /// Lower bound on a free feed [m] (default 0, the model's own bound).
+  double min_feed = 0;
+  /// Box constraints of the damped least squares (README "Limits", ik.respect_limits):
+  /// the largest |rod displacement| of segment i's rods, one entry per segment (inf =
+  /// none); empty = no bound. With bounds the IK uses damped_least_squares, each step
+  /// projected into the box (segment i's alpha_i scaled down until max_j |q_ij| fits).
+  std::vector<double> max_rod_displacement;
+  bool has_bounds() const { return !max_rod_displacement.empty() || min_feed > 0; }
   /// Unreachable full-pose targets: the least-squares weight of orientation, as the
   /// length [m] whose position error counts like 1 rad; 0 = the robot's flexible length.
   double orientation_weight = 0;
