@@ -21,6 +21,7 @@
 #include "core/model/conditions.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/reference/lumped_rod.hpp"
+#include "core/solvers/dexterity.hpp"
 #include "core/solvers/rod_loads.hpp"
 #include "core/solvers/stiffness.hpp"
 #include "grids/engine_internal.hpp"
@@ -33,6 +34,29 @@ namespace {
 
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Manipulability, inverse condition and principal stiffnesses of point j from its
+/// converged FK solution `sol` (FK studies: the point's; IK studies: at its IK actuation).
+/// `sws` is the worker's stiffness workspace, rebuilt when the design changes.
+void store_dexterity(const OutputSlots& C, const std::vector<std::size_t>& vpp, const Robot& robot, Workspace& ws,
+                     std::optional<StiffnessWorkspace>& sws, std::size_t& sws_design, std::size_t design,
+                     const FkSolution& sol, const FkOptions& opt, RowResult* out, std::size_t j) {
+  if (C.manipulability < 0) return;
+  const Dexterity d = dexterity(robot, ws, sol, opt);
+  if (d.ok) {
+    out->columns[C.manipulability].f64[j] = d.manipulability;
+    out->columns[C.inverse_condition].f64[j] = d.inverse_condition;
+  }
+  if (sws_design != design || !sws) {
+    sws.emplace(robot);
+    sws_design = design;
+  }
+  Compliance cm;
+  if (!vcm_compliance(robot, *sws, sol, opt, StiffnessOptions{}, &cm)) return;
+  const Eigen::Vector3d k = principal_stiffness(cm.C);
+  double* p = out->columns[C.principal_stiffness].f64.data() + j * vpp[C.principal_stiffness];
+  p[0] = k.x(), p[1] = k.y(), p[2] = k.z();
+}
 
 /// A point without a solution is infeasible, nothing binds (margin stays NaN).
 void mark_infeasible(const OutputSlots& C, RowResult* out, std::size_t j) {
@@ -536,13 +560,16 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     have_guess = ok && study_.cold.warm_start;
     if (have_guess) guess = sol.as_guess();
 
-    const bool need_loads = C.rod_force >= 0 || C.feasible >= 0;
+    const bool need_loads = C.rod_force >= 0 || C.feasible >= 0 || C.manipulability >= 0;
     if ((C.compliance >= 0 || need_loads) && ok) {
       // The tip compliance and rod loads at the IK solution: the FK at the IK actuation
       // (chained along the row), then the implicit-function compliance as in FK studies.
       const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_guess, &have_stiff_guess);
       if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
       store_rod_loads(C, C.vpp, *robot, f.summary.ok() ? &f : nullptr, study_.solver, out, j);
+      if (f.summary.ok()) {
+        store_dexterity(C, C.vpp, *robot, w.iws->fk, w.sws, w.sws_design, design, f, study_.solver, out, j);
+      }
     } else if (need_loads) {
       store_rod_loads(C, C.vpp, *robot, nullptr, study_.solver, out, j);
     }
@@ -739,6 +766,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       put1(C.a3, j, sol.assumption3_error);
       store_compliance(w, *robot, design, sol, out, j);
       store_rod_loads(C, C.vpp, *robot, &sol, opt, out, j);
+      store_dexterity(C, C.vpp, *robot, w.ws, w.sws, w.sws_design, design, sol, opt, out, j);
       if (C.lumped_k >= 0) {
         const LumpedComparison lc =
             compare_with_lumped_rod(*robot, sol, LumpedRodOptions{}, StiffnessOptions{});

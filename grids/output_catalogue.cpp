@@ -39,6 +39,7 @@ bool cc_command_orientation(const Ctx& c) { return c.selection.cc_command && c.o
 bool timings(const Ctx& c) { return c.timings; }
 bool rod_loads(const Ctx& c) { return c.selection.rod_loads; }
 bool limits(const Ctx& c) { return c.limits; }
+bool dexterity(const Ctx& c) { return c.selection.dexterity; }
 
 constexpr const char* kCompliance =
     "VC tip compliance C = d[p; theta]/d[F; M] at fixed actuation, world frame "
@@ -47,6 +48,13 @@ constexpr const char* kFeasible = "VC solve within every limit of the robot conf
 constexpr const char* kMargin =
     "smallest relative limit margin (limit - value)/limit; feed: 1 - |l - centre|/half-width; < 0 violated";
 constexpr const char* kBinding = "the limit with the smallest margin";
+
+constexpr const char* kManip =
+    "Yoshikawa manipulability of the translational actuation Jacobian d p_tip / d alpha (product of its singular "
+    "values)";
+constexpr const char* kInvCond = "inverse condition number of the translational actuation Jacobian (0..1)";
+constexpr const char* kPrincipal =
+    "principal translational tip stiffnesses, ascending (inverse eigenvalues of the symmetric C_pp; inf = rigid)";
 
 constexpr const char* kMinEigenvalue =
     "smallest eigenvalue of the dimensionless restricted tip stiffness (> 0: stable)";
@@ -106,6 +114,9 @@ const OutputEntry kOutputs[] = {
     {IK, "feasible", U8, "", "", kFeasible, limits, &S::feasible, OutputFlags::feasible},
     {IK, "limit_margin", F64, "", "1", kMargin, limits, &S::margin},
     {IK, "binding_limit", U8, "", "", kBinding, limits, &S::binding, OutputFlags::limit},
+    {IK, "manipulability", F64, "", "SI", kManip, dexterity, &S::manipulability},
+    {IK, "inverse_condition", F64, "", "1", kInvCond, dexterity, &S::inverse_condition},
+    {IK, "principal_stiffness", F64, "xyz", "N/m", kPrincipal, dexterity, &S::principal_stiffness},
     // ---- FK studies ----
     {FK, "status", U8, "", "", "solver status of the VC forward kinematics", nullptr, &S::status, OutputFlags::status},
     {FK, "iterations", I32, "", "1", "solver iterations (all attempts at the point)", solver, &S::iterations},
@@ -144,6 +155,9 @@ const OutputEntry kOutputs[] = {
     {FK, "feasible", U8, "", "", kFeasible, limits, &S::feasible, OutputFlags::feasible},
     {FK, "limit_margin", F64, "", "1", kMargin, limits, &S::margin},
     {FK, "binding_limit", U8, "", "", kBinding, limits, &S::binding, OutputFlags::limit},
+    {FK, "manipulability", F64, "", "SI", kManip, dexterity, &S::manipulability},
+    {FK, "inverse_condition", F64, "", "1", kInvCond, dexterity, &S::inverse_condition},
+    {FK, "principal_stiffness", F64, "xyz", "N/m", kPrincipal, dexterity, &S::principal_stiffness},
     // ---- Disk studies: the VCM against the discrete-disk model (grids/disk_rows.cpp). A
     // discrepancy is NaN unless both models converged, a disk output unless the disk model did.
     {DK, "status", U8, "", "",

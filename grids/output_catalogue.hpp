@@ -33,7 +33,7 @@ struct OutputSlots {
   int compliance = -1, k_dir = -1, stable = -1, min_eig = -1, lumped_k = -1, lumped_err = -1;
   // Rod loads and limits (FK and IK studies)
   int rod_force = -1, rod_strain = -1, rod_strain_arc = -1, rod_stress = -1, feasible = -1, margin = -1,
-      binding = -1;
+      binding = -1, manipulability = -1, inverse_condition = -1, principal_stiffness = -1;
   // IK studies
   int pos_err = -1, rot_err = -1, theta = -1, delta = -1, feed = -1, phi = -1, reached = -1, reached_rot = -1;
   int cc_status = -1, cc_pos_err = -1, cc_rot_err = -1, cc_theta = -1, cc_delta = -1, cc_feed = -1, cc_phi = -1,

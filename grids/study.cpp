@@ -313,12 +313,12 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
     for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3", "lumped"}) {
       if (k == fk_only) {
         o.at(k).fail("output '" + k + "' belongs to FK studies; an IK study stores: solver, tip, "
-                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness, rod_loads");
+                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness, rod_loads, dexterity");
       }
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command",
-                "stiffness", "rod_loads"});
+                "stiffness", "rod_loads", "dexterity"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -329,6 +329,7 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
   s.cc_command = o.boolean_or("cc_command", s.cc_command);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
   s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
+  s.dexterity = o.boolean_or("dexterity", s.dexterity);
   if (s.cc_command && !s.cc) {
     o.at("cc_command").fail("cc_command commands the VC robot with the CC IK's actuation, so it needs "
                             "the CC IK: expected cc: true as well (or cc_command: false)");
@@ -464,7 +465,8 @@ void read_outputs(const YamlNode& o, Study* study) {
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
-                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped", "rod_loads"});
+                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped", "rod_loads",
+                "dexterity"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -489,6 +491,7 @@ void read_outputs(const YamlNode& o, Study* study) {
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
   s.lumped = o.boolean_or("lumped", s.lumped);
   s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
+  s.dexterity = o.boolean_or("dexterity", s.dexterity);
   if (s.lumped) {
     // The comparison of the paper's Fig. 7(a.2) is defined for one segment without a stem.
     const std::size_t n = study->robot.segments.size();

@@ -89,6 +89,8 @@ struct OutputSelection {
   /// rod_force, rod_max_strain, rod_max_strain_arc, rod_max_stress [rod]
   /// (core/solvers/rod_loads.hpp; in IK studies at the FK solution of the IK actuation)
   bool rod_loads = false;
+  /// manipulability, inverse_condition, principal_stiffness [xyz] (core/solvers/dexterity.hpp)
+  bool dexterity = false;
   // IK studies only.
   bool actuation = true;    ///< theta, delta [segment] and (when free) feed, base_rotation
   /// cc_command_position_error, cc_command_rotation_error: how far the VC robot's target

@@ -9,6 +9,9 @@
 #include "core/solvers/dexterity.hpp"
 #include "core/solvers/fk.hpp"
 #include "core/solvers/stiffness.hpp"
+#include "grid_test_support.hpp"
+#include "grids/engine.hpp"
+#include "grids/study.hpp"
 
 namespace vcmap {
 namespace {
@@ -122,6 +125,49 @@ TEST(Dexterity, PrincipalStiffnessOfAStraightSegmentIsTheClosedForm) {
   EXPECT_LT(q[1], q[2]);
   EXPECT_NEAR(q[2], 1.0, 1e-14);
   EXPECT_NEAR(1 / q[0] + 1 / q[1], 7.0, 1e-12);  // trace of the 2x2 block
+}
+
+TEST(Dexterity, StudyOutputsEqualTheDirectEvaluation) {
+  // A one-segment FK study over theta: the stored manipulability, inverse condition and
+  // principal stiffnesses are those of dexterity() / principal_stiffness() on a direct
+  // solve, and the straight point has the closed form.
+  const grid::Engine e(grid::load_study_yaml(R"(
+robot:
+  rod: {diameter: 0.37mm, E: 50GPa}
+  segments: [{length: 43mm, rod_total_length: 543mm, rods: {pitch_radius: 0.85mm, count: 4}}]
+conditions: {theta: [0deg], delta: [30deg]}
+outputs: {dexterity: true}
+axes: [{param: theta1, linspace: [0deg, 90deg, 4]}]
+)", "dex.yaml"));
+  const auto rows = grid::testing::run_rows(e, grid::Backend::tbb, 1);
+  const grid::RowResult& r = rows.at(0);
+  const int m = e.layout().index("manipulability"), ic = e.layout().index("inverse_condition"),
+            ps = e.layout().index("principal_stiffness");
+  ASSERT_GE(m, 0);
+  ASSERT_GE(ic, 0);
+  ASSERT_GE(ps, 0);
+  const Robot robot(e.study().robot, "design");
+  Workspace ws(robot);
+  StiffnessWorkspace sws(robot);
+  for (std::size_t j = 0; j < 4; ++j) {
+    const FkSolution s = solve_fk(robot, ws, bend({30 * kDeg * j}, {30 * kDeg}), nullptr, e.study().solver);
+    ASSERT_TRUE(s.summary.ok());
+    const Dexterity d = dexterity(robot, ws, s, e.study().solver);
+    ASSERT_TRUE(d.ok);
+    // The row is chained, the direct solve cold: equal within the solver tolerance.
+    EXPECT_NEAR(r.columns[m].f64[j], d.manipulability, 1e-6 * d.manipulability) << j;
+    EXPECT_NEAR(r.columns[ic].f64[j], d.inverse_condition, 1e-6) << j;
+    Compliance cm;
+    ASSERT_TRUE(vcm_compliance(robot, sws, s, e.study().solver, StiffnessOptions{}, &cm));
+    const Eigen::Vector3d k = principal_stiffness(cm.C);
+    for (int a = 0; a < 2; ++a) EXPECT_NEAR(r.columns[ps].f64[3 * j + a], k[a], 1e-6 * k[a]) << j;
+  }
+  const SegmentConstants& c = robot.segment(0);
+  const double L = 43e-3, cL = c.EA * 0.85e-3 * 0.85e-3 / (2 * c.EI * 543e-3) * L;
+  const double k = L / 2 * cL / (1 + cL);
+  EXPECT_NEAR(r.columns[m].f64[0], k * k, 1e-6 * k * k);
+  EXPECT_NEAR(r.columns[ic].f64[0], 1.0, 1e-6);
+  EXPECT_TRUE(std::isinf(r.columns[ps].f64[2]));
 }
 
 TEST(Dexterity, NotConvergedGivesNothing) {
