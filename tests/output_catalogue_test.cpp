@@ -56,7 +56,13 @@ TEST(OutputCatalogue, ReservedNamesAreEveryOutputAndTrailingDimension) {
       "cc_status", "cc_iterations", "cc_theta", "cc_delta", "cc_feed", "cc_base_rotation",
       "cc_rod_displacement", "cc_position_error", "cc_rotation_error", "cc_command_position_error",
       "cc_command_rotation_error", "segment"};
-  EXPECT_EQ(reserved_output_names(), before);
+  // Added since: the rod loads, limit verdict and dexterity outputs (issue 15).
+  std::set<std::string> expected = before;
+  for (const char* name : {"rod_force", "rod_max_strain", "rod_max_strain_arc", "rod_max_stress", "feasible",
+                           "limit_margin", "binding_limit", "manipulability", "inverse_condition",
+                           "principal_stiffness"})
+    expected.insert(name);
+  EXPECT_EQ(reserved_output_names(), expected);
   EXPECT_NE(error_of("axes:\n  - {param: theta1, values: [0], name: tip_position}\n").find(
                 "axis name 'tip_position' is taken by an output variable or dimension"),
             std::string::npos);
