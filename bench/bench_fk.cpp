@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "core/solvers/fk.hpp"
+#include "core/solvers/dexterity.hpp"
 #include "core/solvers/rod_loads.hpp"
 #include "core/model/robot.hpp"
 
@@ -178,6 +179,19 @@ void BM_rod_loads(benchmark::State& st) {
   }
 }
 
+/// Actuation Jacobian, manipulability and inverse condition of a converged solve
+/// (core/solvers/dexterity.hpp: one AD integration with 2n + 6 lanes and an LU).
+void BM_dexterity(benchmark::State& st) {
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  const FkOptions o;
+  const FkSolution sol = solve_fk(robot, ws, bench_conditions(50), nullptr, o);
+  for (auto _ : st) {
+    const Dexterity d = dexterity(robot, ws, sol, o);
+    benchmark::DoNotOptimize(d.manipulability);
+  }
+}
+
 void BM_fk_paper_100(benchmark::State& st) { run_cold(st, paper_options(100)); }
 /// The step count at which the paper's method reaches 10 um on this configuration
 /// (README, "Convergence study").
@@ -193,6 +207,7 @@ BENCHMARK(BM_fk_cold_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_warm_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_integration)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_rod_loads)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_dexterity)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_100)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_10um)->Unit(benchmark::kMillisecond);
 
