@@ -313,12 +313,12 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
     for (const char* fk_only : {"rings", "shape", "discrepancy", "discrepancy_samples", "assumption3", "lumped"}) {
       if (k == fk_only) {
         o.at(k).fail("output '" + k + "' belongs to FK studies; an IK study stores: solver, tip, "
-                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness");
+                     "tip_rotation, actuation, rod_displacements, cc, cc_command, stiffness, rod_loads, dexterity");
       }
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "actuation", "rod_displacements", "cc", "cc_command",
-                "stiffness"});
+                "stiffness", "rod_loads", "dexterity"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -328,9 +328,32 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
   s.cc = o.boolean_or("cc", s.cc);
   s.cc_command = o.boolean_or("cc_command", s.cc_command);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
+  s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
+  s.dexterity = o.boolean_or("dexterity", s.dexterity);
   if (s.cc_command && !s.cc) {
     o.at("cc_command").fail("cc_command commands the VC robot with the CC IK's actuation, so it needs "
                             "the CC IK: expected cc: true as well (or cc_command: false)");
+  }
+}
+
+/// ik.respect_limits: the robot's rod displacement and feed limits become box constraints
+/// of the IK (IkOptions::max_rod_displacement, min_feed, max_feed; README "Limits").
+void apply_limits(const YamlNode& n, const RobotSpec& robot, IkOptions* o) {
+  const RobotLimits& limits = robot.limits;
+  const int segments = static_cast<int>(robot.segments.size());
+  std::vector<double> qmax(segments, std::numeric_limits<double>::infinity());
+  bool any = false;
+  for (int i = 0; i < segments; ++i) {
+    if (const auto q = limits.of(i).rod_displacement) qmax[i] = *q, any = true;
+  }
+  if (!any && !limits.feed) {
+    n.fail("respect_limits: true needs a rod_displacement or feed limit in the robot's limits map "
+           "(the IK bounds those two; the other limits are reported per point)");
+  }
+  if (any) o->max_rod_displacement = qmax;
+  if (limits.feed) {
+    o->min_feed = (*limits.feed)[0];
+    o->max_feed = std::min(o->max_feed, (*limits.feed)[1]);
   }
 }
 
@@ -339,7 +362,7 @@ void read_ik(const YamlNode& k, Study* s) {
   k.expect_map();
   k.check_keys({"target", "orientation", "frame", "feed", "base_rotation", "max_feed", "method",
                 "position_tolerance", "rotation_tolerance", "max_iterations", "integrator",
-                "steps_per_region", "continuation", "refine", "orientation_weight"});
+                "steps_per_region", "continuation", "refine", "orientation_weight", "respect_limits"});
   IkStudy& ik = s->ik;
   IkOptions& o = ik.options;
   if (const auto t = k.find("target")) {
@@ -391,6 +414,7 @@ void read_ik(const YamlNode& k, Study* s) {
     o.max_feed = n->as_quantity(Dimension::length);
     if (!(o.max_feed >= 0)) n->fail("max_feed = " + written(*n) + " is invalid: expected a length >= 0");
   }
+  if (const auto n = k.find("respect_limits"); n && n->as_bool()) apply_limits(*n, s->robot, &o);
   if (const auto n = k.find("method")) {
     const std::string m = n->as_choice({"auto", "tip_to_base", "dls"});
     o.method = m == "auto" ? IkMethod::automatic : m == "tip_to_base" ? IkMethod::tip_to_base
@@ -441,7 +465,8 @@ void read_outputs(const YamlNode& o, Study* study) {
     }
   }
   o.check_keys({"solver", "tip", "tip_rotation", "rings", "shape", "rod_displacements", "cc",
-                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped"});
+                "discrepancy", "discrepancy_samples", "assumption3", "stiffness", "lumped", "rod_loads",
+                "dexterity"});
   OutputSelection& s = study->outputs;
   s.solver = o.boolean_or("solver", s.solver);
   s.tip = o.boolean_or("tip", s.tip);
@@ -465,6 +490,8 @@ void read_outputs(const YamlNode& o, Study* study) {
   s.assumption3 = o.boolean_or("assumption3", s.assumption3);
   s.stiffness = o.boolean_or("stiffness", s.stiffness);
   s.lumped = o.boolean_or("lumped", s.lumped);
+  s.rod_loads = o.boolean_or("rod_loads", s.rod_loads);
+  s.dexterity = o.boolean_or("dexterity", s.dexterity);
   if (s.lumped) {
     // The comparison of the paper's Fig. 7(a.2) is defined for one segment without a stem.
     const std::size_t n = study->robot.segments.size();
