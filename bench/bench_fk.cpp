@@ -158,6 +158,28 @@ void BM_fk_integration(benchmark::State& st) {
   }
 }
 
+/// One scalar integration at st.range(0) RK4 steps per region (the convergence table of
+/// the README: tip accuracy per microsecond). Counter ns_per_step: time per RK4 step.
+void BM_fk_integration_steps(benchmark::State& st) {
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  FkOptions o;
+  o.steps_per_region = static_cast<int>(st.range(0));
+  const FkSolution sol = solve_fk(robot, ws, bench_conditions(50), nullptr, o);
+  ResolvedConditions rc;
+  std::string err;
+  resolve_conditions(robot, bench_conditions(50), &rc, &err);
+  Eigen::VectorXd r;
+  for (auto _ : st) {
+    shooting_residual(robot, ws, rc, o, sol.x, &r, nullptr, nullptr);
+    benchmark::DoNotOptimize(r.data());
+  }
+  const double steps = double(o.steps_per_region) * (robot.num_segments() + 1);  // stem too
+  st.counters["ns_per_step"] =
+      benchmark::Counter(steps * 1e-9, benchmark::Counter::kIsIterationInvariantRate |
+                                          benchmark::Counter::kInvert);
+}
+
 void BM_fk_paper_100(benchmark::State& st) { run_cold(st, paper_options(100)); }
 /// The step count at which the paper's method reaches 10 um on this configuration
 /// (README, "Convergence study").
@@ -172,6 +194,7 @@ BENCHMARK(BM_fk_warm)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_cold_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_warm_10um)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_integration)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_fk_integration_steps)->Arg(4)->Arg(8)->Arg(16)->Arg(32)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_100)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_fk_paper_10um)->Unit(benchmark::kMillisecond);
 

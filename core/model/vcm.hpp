@@ -19,31 +19,46 @@ enum class Integrator { rk4, euler };
 
 /// State along the arc length s (docs/model.md §5.1): p, R in world; n, m internal force and
 /// moment in world (m excludes the rod forces' moment about the axis); U accumulated
-/// body curvature (drives the rod length condition).
+/// body curvature (drives the rod length condition). The rotation is integrated as the
+/// unit quaternion q (core/numerics/so3.hpp); R = R(q) is kept alongside for the
+/// right-hand side and the readers. Set the rotation with set_rotation(), never R alone.
 template <class T>
 struct State {
   Vec3<T> p;  ///< position of the central axis [m]
-  Mat3<T> R;  ///< orientation of the cross-section frame
+  Vec4<T> q;  ///< unit quaternion (w, x, y, z) of R: the integrated rotation
+  Mat3<T> R;  ///< orientation of the cross-section frame, R(q) (in a derivative k: unused)
   Vec3<T> n;  ///< internal force [N]
   Vec3<T> m;  ///< internal moment without rod forces' moment [N m]
   Vec2<T> U;  ///< integral of [u_x, u_y] over s [rad]
 
+  /// Starts the integration at rotation R0 (a rotation matrix): R = R0, q its quaternion.
+  void set_rotation(const Mat3<T>& R0) {
+    R = R0;
+    q = quat_from_rotation(R0);
+  }
+
   /// this += d a, for a step length a of scalar type H (double, or dual for the IK's stem).
   /// `a` by value: a reference could alias the state, and the compiler would then reload
-  /// it after every store (measured: the RK4 step 70 % more instructions).
+  /// it after every store (measured: the RK4 step 70 % more instructions). R is not
+  /// touched: the step refreshes it from q (finish_step).
   template <class H>
   [[gnu::always_inline]] State& axpy(H a, const State& d) {
-    p += d.p * a; R += d.R * a; n += d.n * a; m += d.m * a; U += d.U * a;
+    p += d.p * a; q += d.q * a; n += d.n * a; m += d.m * a; U += d.U * a;
     return *this;
   }
 
   /// this = y + d a, element by element the same rounding as `*this = y; axpy(a, d)`, in
   /// one pass (the RK4 stage points; a copy then an out-of-line axpy cost 8 % more
-  /// instructions per FK integration).
+  /// instructions per FK integration), and R = R(q) of the unnormalised stage quaternion.
   template <class H>
   [[gnu::always_inline]] void assign_axpy(const State& y, H a, const State& d) {
-    p = y.p + d.p * a; R = y.R + d.R * a; n = y.n + d.n * a; m = y.m + d.m * a; U = y.U + d.U * a;
+    p = y.p + d.p * a; q = y.q + d.q * a; n = y.n + d.n * a; m = y.m + d.m * a; U = y.U + d.U * a;
+    R = quat_to_rotation(q);
   }
+
+  /// End of a step: R = R(q / |q|), a rotation to round-off, and q rescaled to unit length
+  /// (quat_finish_step, core/numerics/so3.hpp).
+  [[gnu::always_inline]] void finish_step() { R = quat_finish_step(&q); }
 };
 
 /// Per-region constants of the right-hand side, for one value of the unknowns mu.
@@ -51,6 +66,11 @@ template <class T>
 struct RegionParams {
   double bending = 0;        ///< N_i EI (+ K_C,xy in the stem) [N m^2]
   double shear = 0;          ///< N_i GA [N]
+  // Reciprocals, so that the strains are products: a division on the critical path of
+  // every stage cost more than the whole rotation update (README, Performance).
+  double inv_bending = 0;    ///< 1 / bending
+  double half_inv_bending = 0;  ///< 0.5 / bending (the quaternion rate q' = 1/2 q (0, u))
+  double inv_shear = 0;      ///< 1 / shear
   Vec2<T> b_xy;              ///< sum_{k>=i} EA_k W_k mu_k: body xy of sum r x f [N m]
   Eigen::Vector2d g_rsum;    ///< sum_{k>=i} GA_k sum_j r_kj (xy) [N m]
   Eigen::Vector3d f_e;       ///< distributed force [N/m], world
@@ -63,8 +83,8 @@ template <class T>
                                            Vec3<T>* u) {
   const Vec3<T> nb = y.R.transpose() * y.n;
   const Vec3<T> mb = y.R.transpose() * y.m;
-  *v = Vec3<T>(nb.x() / P.shear, nb.y() / P.shear, T(1.0));
-  *u = Vec3<T>(mb.x() / P.bending, mb.y() / P.bending, T(0.0));
+  *v = Vec3<T>(nb.x() * P.inv_shear, nb.y() * P.inv_shear, T(1.0));
+  *u = Vec3<T>(mb.x() * P.inv_bending, mb.y() * P.inv_bending, T(0.0));
 }
 
 /// Body-frame sum over the present rods of r_kj x f_kj (eq. 20 with f = K_E vt).
@@ -76,13 +96,16 @@ template <class T>
 /// dy/ds of docs/model.md §5 in region P.
 template <class T>
 inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
-  Vec3<T> v, u;
-  strains(P, y, &v, &u);
+  // R^T n and R^T m once (strains() inlined by hand, with u/2 formed beside u).
+  const Vec3<T> nb = y.R.transpose() * y.n;
+  const Vec3<T> mb = y.R.transpose() * y.m;
+  const Vec3<T> v(nb.x() * P.inv_shear, nb.y() * P.inv_shear, T(1.0));
+  const Vec3<T> u(mb.x() * P.inv_bending, mb.y() * P.inv_bending, T(0.0));
   dy->p = y.R * v;                                   // p' = R v          (eq. 4)
-  // R' = R hat(u) with u_z = 0                      (eq. 5)
-  dy->R.col(0) = y.R.col(2) * (-u.y());
-  dy->R.col(1) = y.R.col(2) * u.x();
-  dy->R.col(2) = y.R.col(0) * u.y() - y.R.col(1) * u.x();
+  // R' = R hat(u) with u_z = 0 (eq. 5), as q' = 1/2 q (0, u) (quat_rate with u_z = 0)
+  const T a = mb.x() * P.half_inv_bending, c = mb.y() * P.half_inv_bending;
+  dy->q = Vec4<T>(-(y.q[1] * a + y.q[2] * c), y.q[0] * a - y.q[3] * c,
+                  y.q[0] * c + y.q[3] * a, y.q[1] * c - y.q[2] * a);
   dy->n = -P.f_e.template cast<T>();                 // n' = -f_e         (eq. 17)
   const Vec3<T> b = rod_moment_body(P, v);
   // m' = -p' x n - l_e - R (u x sum r x f)         (eq. 20, Jacobi identity)
@@ -91,8 +114,9 @@ inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
 }
 
 /// One fixed step of length h (negative h integrates towards the base) by the shared
-/// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler). h is a double, or
-/// a dual number when the step length is an unknown (the IK's stem, core/solvers/ik.cpp).
+/// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler) on (p, q, n, m, U),
+/// then q normalised and R = R(q) (docs/model.md §5.3). h is a double, or a dual number
+/// when the step length is an unknown (the IK's stem, core/solvers/ik.cpp).
 template <class T, class H>
 inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
                  State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
@@ -103,9 +127,10 @@ inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<
   };
   if (method == Integrator::euler) {
     numerics::euler_step(h, y, k1, f, add);
-    return;
+  } else {
+    numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add, stage);
   }
-  numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add, stage);
+  y->finish_step();
 }
 
 /// Body-frame r x f summed over the rods of segment `seg` only (0-based), used at its
@@ -126,6 +151,9 @@ inline RegionParams<T> region_params(const Robot& robot, const ResolvedCondition
   const RegionConstants& r = robot.region(i);
   P.bending = r.bending;
   P.shear = r.shear;
+  P.inv_bending = 1.0 / r.bending;
+  P.half_inv_bending = 0.5 / r.bending;
+  P.inv_shear = 1.0 / r.shear;
   P.b_xy = Vec2<T>(T(0.0), T(0.0));
   P.g_rsum.setZero();
   for (int k = std::max(i, 1) - 1; k < robot.num_segments(); ++k) {

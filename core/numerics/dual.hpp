@@ -2,7 +2,8 @@
 //
 // Dual<N> carries a value and N directional derivatives. The VCM right-hand side is a
 // polynomial in the state and the unknowns (products, sums and division by constants),
-// so only those operations are defined; pushing Dual<N> through the same templated
+// and the rotation's quaternion projection adds a division (and in the reference models a
+// square root), so only those operations are defined; pushing Dual<N> through the same templated
 // integrator as double gives the exact derivative of the discrete RK4/Euler map (the
 // forward sensitivity of the scheme), not an approximation of it.
 #pragma once

@@ -108,10 +108,12 @@ void make_scales(const DiskProblem& P, const Layout& lay, Eigen::VectorXd* xs,
   }
 }
 
-/// Rod state between disks: position, internal force and moment (world), frame.
+/// Rod state between disks: position, internal force and moment (world), frame. The
+/// frame is integrated as the unit quaternion q (core/numerics/so3.hpp); R = R(q).
 template <class T>
 struct RodState {
   Vec3<T> p, n, m;
+  Vec4<T> q;
   Mat3<T> R;
 };
 
@@ -129,7 +131,7 @@ template <class T>
   const Vec3<T> v(nb.x() / rod.GA, nb.y() / rod.GA, 1.0 + nb.z() / rod.EA);
   const Vec3<T> u(mb.x() / rod.EI, mb.y() / rod.EI, mb.z() / rod.GJ);
   dy->p = y.R * v;                // p' = R v
-  dy->R = y.R * hat<T>(u);      // R' = R hat(u)
+  dy->q = quat_rate(y.q, u);      // R' = R hat(u) as q' = 1/2 q (0, u)
   dy->m = -dy->p.cross(n);        // m' = -p' x n  (n' = -f: advanced by rk4_span)
   if (uz) *uz = std::max(*uz, std::abs(value_of(u.z())));
   if (uz_now) *uz_now = value_of(u.z());
@@ -146,14 +148,16 @@ void rk4_span(const DiskRod& rod, const T& h, int steps, RodState<T>* y,
   const Vec3<T> f = rod.distributed_force.template cast<T>();
   const bool tw = twist != nullptr;
   // The shared RK4 (core/numerics/rk4.hpp) with this model's own stage points y + a k and
-  // combination h/6 (k1 + 2 k2 + 2 k3 + k4). n' = -f is constant: n is advanced exactly
-  // (and stays constant when f = 0), so the stages set it only where it changes.
+  // combination h/6 (k1 + 2 k2 + 2 k3 + k4) on (p, q, m), then q normalised and R = R(q).
+  // n' = -f is constant: n is advanced exactly (and stays constant when f = 0), so the
+  // stages set it only where it changes.
   const auto deriv = [&](const RodState<T>& s, RodState<T>* k, int i) {
     rod_rhs(rod, s, k, i == 0 ? uz : nullptr, tw ? &z[i] : nullptr);
   };
   const auto stage = [&](RodState<T>* s, const RodState<T>& y0, const T& a, const RodState<T>& k,
                          int i) {
-    s->p = y0.p + a * k.p; s->R = y0.R + a * k.R; s->m = y0.m + a * k.m;
+    s->p = y0.p + a * k.p; s->q = y0.q + a * k.q; s->m = y0.m + a * k.m;
+    s->R = quat_to_rotation(s->q);
     if (i == 1) s->n = has_f ? Vec3<T>(y0.n - a * f) : y0.n;
     if (i == 3 && has_f) s->n = y0.n - a * f;
   };
@@ -161,9 +165,11 @@ void rk4_span(const DiskRod& rod, const T& h, int steps, RodState<T>* y,
                            const RodState<T>& c, const RodState<T>& d) {
     const T w = hh / 6.0;
     s->p += w * (a.p + 2.0 * b.p + 2.0 * c.p + d.p);
-    s->R += w * (a.R + 2.0 * b.R + 2.0 * c.R + d.R);
+    s->q += w * (a.q + 2.0 * b.q + 2.0 * c.q + d.q);
     s->m += w * (a.m + 2.0 * b.m + 2.0 * c.m + d.m);
     if (has_f) s->n -= hh * f;
+    quat_normalize(&s->q);
+    s->R = quat_to_rotation(s->q);
   };
   for (int i = 0; i < steps; ++i) {
     numerics::rk4_step_with(h, y, &k1, &k2, &k3, &k4, &t, deriv, stage, combine);
@@ -200,6 +206,7 @@ void trace_rod_t(const DiskProblem& P, const Layout& lay, int r, const T* xr, Tr
   RodState<T> y;
   y.p = (R0 * rod.r).template cast<T>();
   y.R = R0.template cast<T>();
+  y.q = quat_from_rotation(y.R);
   y.n = Vec3<T>(xr[0], xr[1], xr[2]);
   y.m = Vec3<T>(xr[3], xr[4], xr[5]);
   const T eps = (R0.col(2).template cast<T>()).dot(y.n) / rod.EA;

@@ -21,13 +21,16 @@ namespace vcmap {
 namespace {
 
 /// State of the Cosserat rod (paper eq. 1-2), world frame.
+/// The frame is integrated as the unit quaternion q (core/numerics/so3.hpp), R = R(q):
+/// the step advances (p, q, n, m) by RK4, then normalises q and refreshes R.
 template <class T>
 struct RodState {
   Vec3<T> p;
+  Vec4<T> q;
   Mat3<T> R;
   Vec3<T> n, m;
   RodState& axpy(double a, const RodState& d) {
-    p += d.p * a; R += d.R * a; n += d.n * a; m += d.m * a;
+    p += d.p * a; q += d.q * a; n += d.n * a; m += d.m * a;
     return *this;
   }
 };
@@ -41,10 +44,7 @@ void rod_rhs(const LumpedRod& rod, const Eigen::Vector3d& f_e, const Eigen::Vect
   const Vec3<T> v(nb.x() / rod.K_E.x(), nb.y() / rod.K_E.y(), 1.0 + nb.z() / rod.K_E.z());  // eq. 3
   const Vec3<T> u(mb.x() / rod.K_B.x(), mb.y() / rod.K_B.y(), mb.z() / rod.K_B.z());        // eq. 3
   dy->p = y.R * v;                                        // p' = R v         (eq. 1)
-  // R' = R hat(u)                                         (eq. 1)
-  dy->R.col(0) = y.R.col(1) * u.z() - y.R.col(2) * u.y();
-  dy->R.col(1) = y.R.col(2) * u.x() - y.R.col(0) * u.z();
-  dy->R.col(2) = y.R.col(0) * u.y() - y.R.col(1) * u.x();
+  dy->q = quat_rate(y.q, u);                              // R' = R hat(u)     (eq. 1)
   dy->n = -f_e.template cast<T>();                        // n' = -f_e        (eq. 2)
   dy->m = -dy->p.cross(y.n) - l_e.template cast<T>();     // m' = -p' x n - l_e (eq. 2)
 }
@@ -56,6 +56,7 @@ bool rod_shoot(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodL
   RodState<T> y, k1, k2, k3, k4, tmp;
   y.p.setZero();
   y.R = R0.template cast<T>();
+  y.q = quat_from_rotation(y.R);
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   const double h = rod.length / steps;
@@ -63,7 +64,16 @@ bool rod_shoot(const LumpedRod& rod, const Eigen::Matrix3d& R0, const LumpedRodL
   const Eigen::Vector3d& le = L.distributed_moment;
   const auto f = [&](const RodState<T>& s, RodState<T>* ds) { rod_rhs(rod, fe, le, s, ds); };
   const auto add = [](RodState<T>* s, double a, const RodState<T>& d) { s->axpy(a, d); };
-  for (int k = 0; k < steps; ++k) numerics::rk4_step(h, &y, &k1, &k2, &k3, &k4, &tmp, f, add);
+  const auto stage = [](RodState<T>* t, const RodState<T>& s, double a, const RodState<T>& d) {
+    *t = s;
+    t->axpy(a, d);
+    t->R = quat_to_rotation(t->q);
+  };
+  for (int k = 0; k < steps; ++k) {
+    numerics::rk4_step(h, &y, &k1, &k2, &k3, &k4, &tmp, f, add, stage);
+    quat_normalize(&y.q);
+    y.R = quat_to_rotation(y.q);
+  }
   // Rod end: the end load plus the end-effector tip load carried by the rigid lever.
   const Vec3<T> lever = y.R.col(2) * rod.end_effector_length;
   const Vec3<T> F = (L.end_force + L.tip_force).template cast<T>();

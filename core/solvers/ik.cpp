@@ -59,7 +59,7 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
   b.U_ring.resize(n);
   State<T>& y = b.y;
   y.p = p_n.cast<T>();
-  y.R = R_n.cast<T>();
+  y.set_rotation(R_n.cast<T>());
   y.U.setZero();
   // The distal side of ring n is empty (docs/model.md §6): n-(lambda_n) = F_n and
   // m-(lambda_n) = M_n - R sum_j r_nj x f_nj, with the end-effector load moved to ring n.
@@ -123,7 +123,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
   for (int i = 0; i <= n; ++i) f.params[i] = region_params<T>(robot, rc, i, f.mu);
   State<T> y;
   y.p.setZero();
-  y.R = rot_z(phi);
+  y.set_rotation(rot_z(phi));
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();

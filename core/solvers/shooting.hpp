@@ -34,7 +34,7 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
 
   State<T> y;
   y.p.setZero();
-  y.R = rot_z(rc.base_rotation).template cast<T>();
+  y.set_rotation(rot_z(rc.base_rotation).template cast<T>());
   y.n = Vec3<T>(x[0], x[1], x[2]);
   y.m = Vec3<T>(x[3], x[4], x[5]);
   y.U.setZero();
