@@ -96,21 +96,28 @@ template <class T>
 /// dy/ds of docs/model.md §5 in region P.
 template <class T>
 inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
-  // R^T n and R^T m once (strains() inlined by hand, with u/2 formed beside u).
-  const Vec3<T> nb = y.R.transpose() * y.n;
-  const Vec3<T> mb = y.R.transpose() * y.m;
-  const Vec3<T> v(nb.x() * P.inv_shear, nb.y() * P.inv_shear, T(1.0));
-  const Vec3<T> u(mb.x() * P.inv_bending, mb.y() * P.inv_bending, T(0.0));
-  dy->p = y.R * v;                                   // p' = R v          (eq. 4)
+  // strains() by hand, with only what is used: the body x, y of R^T n and R^T m (v_z = 1
+  // and u_z = 0 are fixed), u/2 beside u for the quaternion rate, and the products with
+  // the fixed 1 and 0 dropped (R v, u x b).
+  const Mat3<T>& R = y.R;
+  const T nbx = R(0, 0) * y.n[0] + R(1, 0) * y.n[1] + R(2, 0) * y.n[2];
+  const T nby = R(0, 1) * y.n[0] + R(1, 1) * y.n[1] + R(2, 1) * y.n[2];
+  const T mbx = R(0, 0) * y.m[0] + R(1, 0) * y.m[1] + R(2, 0) * y.m[2];
+  const T mby = R(0, 1) * y.m[0] + R(1, 1) * y.m[1] + R(2, 1) * y.m[2];
+  const T vx = nbx * P.inv_shear, vy = nby * P.inv_shear;
+  const T ux = mbx * P.inv_bending, uy = mby * P.inv_bending;
+  dy->p = R.col(2) + R.col(0) * vx + R.col(1) * vy;  // p' = R v, v = [vx, vy, 1]  (eq. 4)
   // R' = R hat(u) with u_z = 0 (eq. 5), as q' = 1/2 q (0, u) (quat_rate with u_z = 0)
-  const T a = mb.x() * P.half_inv_bending, c = mb.y() * P.half_inv_bending;
+  const T a = mbx * P.half_inv_bending, c = mby * P.half_inv_bending;
   dy->q = Vec4<T>(-(y.q[1] * a + y.q[2] * c), y.q[0] * a - y.q[3] * c,
                   y.q[0] * c + y.q[3] * a, y.q[1] * c - y.q[2] * a);
   dy->n = -P.f_e.template cast<T>();                 // n' = -f_e         (eq. 17)
-  const Vec3<T> b = rod_moment_body(P, v);
+  // b = sum r x f in the body frame (rod_moment_body), u x b with u_z = 0
+  const T bz = P.g_rsum.x() * vy - P.g_rsum.y() * vx;
+  const Vec3<T> uxb(uy * bz, -(ux * bz), ux * P.b_xy.y() - uy * P.b_xy.x());
   // m' = -p' x n - l_e - R (u x sum r x f)         (eq. 20, Jacobi identity)
-  dy->m = -dy->p.cross(y.n) - P.l_e.template cast<T>() - y.R * u.cross(b);
-  dy->U = Vec2<T>(u.x(), u.y());                     // U' = u_xy
+  dy->m = -dy->p.cross(y.n) - P.l_e.template cast<T>() - R * uxb;
+  dy->U = Vec2<T>(ux, uy);                           // U' = u_xy
 }
 
 /// One fixed step of length h (negative h integrates towards the base) by the shared
