@@ -293,12 +293,12 @@ axes:
 }
 
 TEST(GridEngine, ContinuationRescuesHardColdStarts) {
-  // A 170 deg bend under a 50 g tip weight: Levenberg-Marquardt from the straight state
+  // A 175-178 deg bend under a 50 g tip weight: Levenberg-Marquardt from the straight state
   // does not converge in 60 iterations, ramping actuation and load does.
   const std::string base = R"(
 conditions: {tip_force: [0, 50g, 0], feed: 40mm}
 outputs: {solver: true}
-axes: [{param: theta1, values: [170deg, 175deg]}]
+axes: [{param: theta1, values: [175deg, 178deg]}]
 )";
   const Engine direct(load(base + "solver: {continuation: false, warm_start: false}\n"));
   const Engine ramped(load(base + "solver: {continuation: [4, 16], warm_start: false}\n"));
