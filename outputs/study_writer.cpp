@@ -308,17 +308,16 @@ void StudyWriter::Impl::reserve_room(std::uintmax_t bytes, const std::string& wh
   // Slack for the metadata allocated with the data (B-tree nodes, aggregator blocks of a
   // few KiB), then a MiB ahead so that fallocate runs about once per MiB written.
   constexpr std::uintmax_t kSlack = std::uintmax_t{256} << 10, kAhead = std::uintmax_t{1} << 20;
-  const std::optional<std::uintmax_t> eoa = fault::allocated_end(file);
-  if (!eoa) return;  // not our driver: nothing to reserve with
-  const std::uintmax_t end = *eoa;
+  if (!driver) return;  // not our driver: nothing to reserve with
+  const std::uintmax_t end = fault::allocated_end(*driver);
   // A truncate since (HDF5 trims the file to its allocation at flushes) gave back what
   // was reserved past it.
-  if (const auto len = fault::file_end(file)) reserved_to = std::min(reserved_to, *len);
+  reserved_to = std::min(reserved_to, fault::file_end(*driver));
   if (end + bytes + kSlack <= reserved_to) return;
   const std::uintmax_t to = end + bytes + kSlack + kAhead;
   // From the lower of the end of the last reservation and HDF5's end: blocks HDF5
   // allocated since then may be holes on the disk still.
-  if (const int err = fault::reserve(file, std::min(reserved_to, end), to))
+  if (const int err = fault::reserve(driver, std::min(reserved_to, end), to))
     fail_write(WriteError("no room for " + what + ": " + fault::errno_text(err)));
   reserved_to = to;
 }
@@ -476,6 +475,7 @@ void StudyWriter::Impl::create_file() {
   h5::PropList fapl = h5::file_access(at);
   if (!fault::use_detachable_driver(fapl)) h5::fail("selecting the writers' file driver", at);
   file = h5::File(check_id(H5Fcreate(partial_path.c_str(), H5F_ACC_TRUNC, fcpl, fapl), "creating the file", at));
+  driver = fault::driver_file(file);
   try {
     if (!writer_lock.held()) writer_lock = FileLock(partial_path);
     create_layout();

@@ -21,6 +21,10 @@
 #include "outputs/h5_types.hpp"
 #include "outputs/study_writer.hpp"
 
+namespace vcmap::out::fault {
+struct DriverFile;  // outputs/write_fault.hpp
+}  // namespace vcmap::out::fault
+
 namespace vcmap::out {
 
 namespace detail {
@@ -88,6 +92,7 @@ struct StudyWriter::Impl {
   std::string write_failure;
   ResumeReport resume;  ///< what open_for_resume found
   std::uintmax_t reserved_to = 0;  ///< the file's blocks are allocated on the disk up to here
+  fault::DriverFile* driver = nullptr;  ///< the file's driver state (null: not ours, no reservation)
 
   std::string var_at(std::size_t i) const { return h5::where(partial_path.string(), schema.variables[i].name); }
 

@@ -18,14 +18,12 @@
 
 namespace vcmap::out::fault {
 
-namespace {
-
 // A POSIX file driver for the writers (HDF5's sec2 in essence) that can be detached from
 // the disk: once detached, writes go to an in-memory overlay (reads see them), the file
 // on disk is never written or truncated again, and so HDF5's close, which always
 // flushes, succeeds without touching it. HDF5 offers no other way to give up a file.
-struct PosixFile {
-  H5FD_t pub;  // first: HDF5 casts between H5FD_t* and PosixFile*
+struct DriverFile {
+  H5FD_t pub;  // first: HDF5 casts between H5FD_t* and DriverFile*
   int fd = -1;
   haddr_t eoa = 0, eof = 0;
   dev_t dev = 0;
@@ -33,6 +31,8 @@ struct PosixFile {
   bool detached = false;
   std::vector<std::pair<haddr_t, std::vector<unsigned char>>> overlay;  ///< writes after detaching
 };
+
+namespace {
 
 herr_t push_errno(const char* func, const char* what, int err) {
   H5Epush2(H5E_DEFAULT, __FILE__, func, __LINE__, H5E_ERR_CLS, H5E_VFL, H5E_WRITEERROR,
@@ -56,7 +56,7 @@ H5FD_t* posix_open(const char* name, unsigned flags, hid_t, haddr_t maxaddr) {
     ::close(fd);
     return nullptr;
   }
-  auto* f = new PosixFile();
+  auto* f = new DriverFile();
   f->fd = fd;
   f->eof = static_cast<haddr_t>(st.st_size);
   f->dev = st.st_dev;
@@ -66,7 +66,7 @@ H5FD_t* posix_open(const char* name, unsigned flags, hid_t, haddr_t maxaddr) {
 }
 
 herr_t posix_close(H5FD_t* file) {
-  auto* f = reinterpret_cast<PosixFile*>(file);
+  auto* f = reinterpret_cast<DriverFile*>(file);
   const int rc = f->fd >= 0 ? ::close(f->fd) : 0;
   const int err = errno;
   delete f;
@@ -74,8 +74,8 @@ herr_t posix_close(H5FD_t* file) {
 }
 
 int posix_cmp(const H5FD_t* a, const H5FD_t* b) {
-  const auto* x = reinterpret_cast<const PosixFile*>(a);
-  const auto* y = reinterpret_cast<const PosixFile*>(b);
+  const auto* x = reinterpret_cast<const DriverFile*>(a);
+  const auto* y = reinterpret_cast<const DriverFile*>(b);
   if (x->dev != y->dev) return x->dev < y->dev ? -1 : 1;
   if (x->ino != y->ino) return x->ino < y->ino ? -1 : 1;
   return 0;
@@ -87,20 +87,20 @@ herr_t posix_query(const H5FD_t*, unsigned long* flags) {
   return 0;
 }
 
-haddr_t posix_get_eoa(const H5FD_t* file, H5FD_mem_t) { return reinterpret_cast<const PosixFile*>(file)->eoa; }
+haddr_t posix_get_eoa(const H5FD_t* file, H5FD_mem_t) { return reinterpret_cast<const DriverFile*>(file)->eoa; }
 herr_t posix_set_eoa(H5FD_t* file, H5FD_mem_t, haddr_t addr) {
-  reinterpret_cast<PosixFile*>(file)->eoa = addr;
+  reinterpret_cast<DriverFile*>(file)->eoa = addr;
   return 0;
 }
-haddr_t posix_get_eof(const H5FD_t* file, H5FD_mem_t) { return reinterpret_cast<const PosixFile*>(file)->eof; }
+haddr_t posix_get_eof(const H5FD_t* file, H5FD_mem_t) { return reinterpret_cast<const DriverFile*>(file)->eof; }
 
 herr_t posix_get_handle(H5FD_t* file, hid_t, void** handle) {
-  *handle = &reinterpret_cast<PosixFile*>(file)->fd;
+  *handle = &reinterpret_cast<DriverFile*>(file)->fd;
   return 0;
 }
 
 herr_t posix_read(H5FD_t* file, H5FD_mem_t, hid_t, haddr_t addr, size_t size, void* buf) {
-  auto* f = reinterpret_cast<PosixFile*>(file);
+  auto* f = reinterpret_cast<DriverFile*>(file);
   auto* out = static_cast<unsigned char*>(buf);
   std::size_t done = 0;
   while (done < size) {
@@ -119,7 +119,7 @@ herr_t posix_read(H5FD_t* file, H5FD_mem_t, hid_t, haddr_t addr, size_t size, vo
 }
 
 herr_t posix_write(H5FD_t* file, H5FD_mem_t, hid_t, haddr_t addr, size_t size, const void* buf) {
-  auto* f = reinterpret_cast<PosixFile*>(file);
+  auto* f = reinterpret_cast<DriverFile*>(file);
   const auto* in = static_cast<const unsigned char*>(buf);
   if (f->detached) {
     f->overlay.emplace_back(addr, std::vector<unsigned char>(in, in + size));
@@ -137,7 +137,7 @@ herr_t posix_write(H5FD_t* file, H5FD_mem_t, hid_t, haddr_t addr, size_t size, c
 }
 
 herr_t posix_truncate(H5FD_t* file, hid_t, hbool_t) {
-  auto* f = reinterpret_cast<PosixFile*>(file);
+  auto* f = reinterpret_cast<DriverFile*>(file);
   if (f->eoa == f->eof) return 0;
   if (!f->detached && ::ftruncate(f->fd, static_cast<off_t>(f->eoa)) != 0)
     return push_errno("posix_truncate", "unable to extend file properly", errno);
@@ -172,7 +172,7 @@ hid_t driver_id() {
 }
 
 /// The driver's file behind HDF5 `file`, nullptr if `file` does not use it.
-PosixFile* posix_file(hid_t file) {
+DriverFile* posix_file(hid_t file) {
   void* handle = nullptr;
   hid_t fapl = H5Fget_access_plist(file);
   const bool ours = fapl >= 0 && H5Pget_driver(fapl) == driver_id();
@@ -181,7 +181,7 @@ PosixFile* posix_file(hid_t file) {
     H5Eclear2(H5E_DEFAULT);
     return nullptr;
   }
-  return reinterpret_cast<PosixFile*>(static_cast<char*>(handle) - offsetof(PosixFile, fd));
+  return reinterpret_cast<DriverFile*>(static_cast<char*>(handle) - offsetof(DriverFile, fd));
 }
 
 }  // namespace
@@ -215,8 +215,9 @@ std::string errno_text(int err) { return std::string(std::strerror(err)) + " (er
 
 bool use_detachable_driver(hid_t fapl) { return driver_id() >= 0 && H5Pset_driver(fapl, driver_id(), nullptr) >= 0; }
 
-int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to) {
-  PosixFile* f = posix_file(file);
+DriverFile* driver_file(hid_t file) { return posix_file(file); }
+
+int reserve(DriverFile* f, std::uintmax_t from, std::uintmax_t to) {
   if (!f || f->detached || to <= from) return 0;
   // A file-size limit (ulimit -f) does not stop fallocate on every file system, but it
   // stops any write past it: refuse the room here, as a full disk would.
@@ -234,20 +235,11 @@ int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to) {
   return err == EOPNOTSUPP || err == ENOSYS ? 0 : err;
 }
 
-std::optional<std::uintmax_t> allocated_end(hid_t file) {
-  const PosixFile* f = posix_file(file);
-  if (!f) return std::nullopt;
-  return static_cast<std::uintmax_t>(f->eoa);
-}
-
-std::optional<std::uintmax_t> file_end(hid_t file) {
-  const PosixFile* f = posix_file(file);
-  if (!f) return std::nullopt;
-  return static_cast<std::uintmax_t>(f->eof);
-}
+std::uintmax_t allocated_end(const DriverFile& f) { return static_cast<std::uintmax_t>(f.eoa); }
+std::uintmax_t file_end(const DriverFile& f) { return static_cast<std::uintmax_t>(f.eof); }
 
 bool detach_from_disk(hid_t file) {
-  PosixFile* f = posix_file(file);
+  DriverFile* f = posix_file(file);
   if (!f) return false;
   f->detached = true;
   return true;

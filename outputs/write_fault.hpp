@@ -31,21 +31,26 @@ std::string errno_text(int err);
 /// default sec2 driver does it, same files) plus detach_from_disk(). False on failure.
 bool use_detachable_driver(hid_t fapl);
 
-/// Makes the blocks of the file behind HDF5 `file` (opened with the driver above)
-/// allocated from `from` up to `to` (fallocate: holes HDF5 allocated but has not written
-/// yet, and past the end). Returns 0, or the errno (ENOSPC, EFBIG, ...); 0 as well where
-/// the file system cannot preallocate (then a full disk shows at the next write). `to`
-/// past the process's file-size limit (RLIMIT_FSIZE) is EFBIG without trying. The file
-/// is then `to` long until HDF5 truncates it to its allocation (flush, close).
-int reserve(hid_t file, std::uintmax_t from, std::uintmax_t to);
+/// The driver's own state of a file opened with the driver above (opaque); valid while
+/// the file is open. nullptr if `file` does not use the driver. Look it up once: the
+/// calls below on it cost nothing, a lookup copies the file's access property list.
+struct DriverFile;
+DriverFile* driver_file(hid_t file);
 
-/// The end of the space HDF5 has allocated in `file` (its end of allocation, EOA), read
-/// from the driver above; nullopt if `file` does not use it. (H5Fget_eoa would refuse: it
-/// wants a driver that declares SWMR support.)
-std::optional<std::uintmax_t> allocated_end(hid_t file);
-/// The length of the file behind `file` as the driver above knows it (what was written,
-/// reserved or truncated to); nullopt if `file` does not use it.
-std::optional<std::uintmax_t> file_end(hid_t file);
+/// Makes the blocks of the file `f` allocated from `from` up to `to` (fallocate: holes
+/// HDF5 allocated but has not written yet, and past the end). Returns 0, or the errno
+/// (ENOSPC, EFBIG, ...); 0 as well where the file system cannot preallocate (then a full
+/// disk shows at the next write) or when `f` is null or detached. `to` past the process's
+/// file-size limit (RLIMIT_FSIZE) is EFBIG without trying. The file is then `to` long
+/// until HDF5 truncates it to its allocation (flush, close).
+int reserve(DriverFile* f, std::uintmax_t from, std::uintmax_t to);
+
+/// The end of the space HDF5 has allocated in `f` (its end of allocation, EOA), as the
+/// driver knows it. (H5Fget_eoa would refuse: it wants a driver that declares SWMR
+/// support.)
+std::uintmax_t allocated_end(const DriverFile& f);
+/// The length of the file `f` as the driver knows it (written, reserved or truncated to).
+std::uintmax_t file_end(const DriverFile& f);
 
 /// After a write failure: from now on HDF5's writes of `file` (opened with the driver
 /// above) go to memory, never to the disk. HDF5 has no way to close a file without
