@@ -63,8 +63,10 @@ TEST(Quaternion, RotationRoundTripAtAnyAngle) {
     const double angle = k < 10 ? 0.0 : k < 20 ? std::numbers::pi - 1e-9 * k : std::abs(u(rng)) * std::numbers::pi;
     const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
     const Vec4<double> q = quat_from_rotation(R);
-    EXPECT_NEAR(q.norm(), 1.0, 1e-15);
-    EXPECT_LT((quat_to_rotation(q) - R).cwiseAbs().maxCoeff(), 1e-15) << "angle " << angle;
+    // A few ulps of 1 (2.2e-16 each): how the products round depends on the compiler's
+    // contraction into FMAs (clang -O1 gave 1.1e-15 near pi, gcc -O2 below 1e-15).
+    EXPECT_NEAR(q.norm(), 1.0, 4e-15);
+    EXPECT_LT((quat_to_rotation(q) - R).cwiseAbs().maxCoeff(), 4e-15) << "angle " << angle;
   }
 }
 
