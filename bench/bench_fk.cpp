@@ -144,11 +144,9 @@ void BM_fk_warm_10um(benchmark::State& st) {
   st.counters["rk4_steps"] = rk4_steps_for_10um();
 }
 
-/// One scalar integration: the unit of work ("integrations' worth").
-void BM_fk_integration(benchmark::State& st) {
-  const Robot robot(paper_robot_spec());
+/// Times one scalar integration (the residual at the converged unknowns) under `o`.
+void run_integration(benchmark::State& st, const Robot& robot, const FkOptions& o) {
   Workspace ws(robot);
-  const FkOptions o;
   const FkSolution sol = solve_fk(robot, ws, bench_conditions(50), nullptr, o);
   ResolvedConditions rc;
   std::string err;
@@ -159,6 +157,9 @@ void BM_fk_integration(benchmark::State& st) {
     benchmark::DoNotOptimize(r.data());
   }
 }
+
+/// One scalar integration: the unit of work ("integrations' worth").
+void BM_fk_integration(benchmark::State& st) { run_integration(st, Robot(paper_robot_spec()), FkOptions{}); }
 
 /// Rod loads and the limit verdict of a converged solve (core/solvers/rod_loads.hpp: one
 /// recording integration plus O(rods) work), the extra cost per point of outputs.rod_loads;
@@ -196,18 +197,9 @@ void BM_dexterity(benchmark::State& st) {
 /// the README: tip accuracy per microsecond). Counter ns_per_step: time per RK4 step.
 void BM_fk_integration_steps(benchmark::State& st) {
   const Robot robot(paper_robot_spec());
-  Workspace ws(robot);
   FkOptions o;
   o.steps_per_region = static_cast<int>(st.range(0));
-  const FkSolution sol = solve_fk(robot, ws, bench_conditions(50), nullptr, o);
-  ResolvedConditions rc;
-  std::string err;
-  resolve_conditions(robot, bench_conditions(50), &rc, &err);
-  Eigen::VectorXd r;
-  for (auto _ : st) {
-    shooting_residual(robot, ws, rc, o, sol.x, &r, nullptr, nullptr);
-    benchmark::DoNotOptimize(r.data());
-  }
+  run_integration(st, robot, o);
   const double steps = double(o.steps_per_region) * (robot.num_segments() + 1);  // stem too
   st.counters["ns_per_step"] =
       benchmark::Counter(steps * 1e-9, benchmark::Counter::kIsIterationInvariantRate |
