@@ -8,6 +8,7 @@
 
 #include "core/solvers/dexterity.hpp"
 #include "core/solvers/fk.hpp"
+#include "solve_test_support.hpp"
 #include "core/solvers/stiffness.hpp"
 #include "grid_test_support.hpp"
 #include "grids/engine.hpp"
@@ -29,18 +30,9 @@ RobotSpec segment(double Lee) {
   return s;
 }
 
-FkOptions tight() {
-  FkOptions o;
-  o.steps_per_region = 64;
-  o.tolerance = 1e-12;
-  return o;
-}
+FkOptions tight() { return testing::tight_fk(64); }
 
-Conditions bend(std::vector<double> theta, std::vector<double> delta) {
-  Conditions c;
-  c.actuation = Actuation::configuration(std::move(theta), std::move(delta));
-  return c;
-}
+using testing::bend;
 
 TEST(Dexterity, StraightSegmentHasTheClosedFormJacobianAndManipulability) {
   // Unloaded, theta_VC = theta cL/(1+cL) for every theta (docs/model.md §13): at the

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/solvers/fk.hpp"
+#include "solve_test_support.hpp"
 #include "core/solvers/rod_loads.hpp"
 #include "core/solvers/shooting.hpp"
 
@@ -25,18 +26,9 @@ RobotSpec single_segment(int rods, double L = 43e-3, double Lall = 543e-3, doubl
   return s;
 }
 
-FkOptions fine(int steps = 200) {
-  FkOptions o;
-  o.steps_per_region = steps;
-  o.tolerance = 1e-12;
-  return o;
-}
+FkOptions fine(int steps = 200) { return testing::tight_fk(steps); }
 
-Conditions bend(std::vector<double> theta, std::vector<double> delta) {
-  Conditions c;
-  c.actuation = Actuation::configuration(std::move(theta), std::move(delta));
-  return c;
-}
+using testing::bend;
 
 // Body-frame moment [sum_j F_j w_j; 0] of the axial rod forces of segment k about the axis.
 Eigen::Vector3d axial_moment(const Robot& robot, const RodLoads& L, int k) {
