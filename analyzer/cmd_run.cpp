@@ -186,10 +186,14 @@ void report_interrupted(const out::RunReport& r, int sig, const char* rate, cons
 
 /// Prints the end of a run and returns the exit code.
 int report_run(const out::RunReport& r, const RunFlags& f, const std::string& resume_cmd) {
+  // Under mpirun, a rank other than 0 that stops because a signal or another rank's
+  // failure stopped the run exits with 0: the rank that failed, or rank 0 after its
+  // report of the interruption, carries the exit code. A non-zero code here would race
+  // that report, since mpirun kills the remaining ranks at the first one.
+  if (!r.primary) return kExitOk;
   if (r.outcome == out::RunReport::Outcome::failed_elsewhere) return kExitInputError;
   const bool mpi = !r.distribution.empty();
   const int sig = StopSignals::signal_number();
-  if (!r.primary) return r.outcome == out::RunReport::Outcome::interrupted ? 128 + sig : kExitOk;
   char rate[96];
   std::snprintf(rate, sizeof rate, mpi ? "%.2f s, %.0f points/s" : "%.1f s, %.0f points/s", r.wall_seconds,
                 r.points_per_second());
