@@ -42,7 +42,7 @@ Runner register_ik(CLI::App& app) {
     if (!f.target_rotation.empty()) {
       c.target.R = parse_rotation(f.target_rotation, "--target-rotation");
     }
-    IkOptions o = ik_options_from_flags(f);
+    IkOptions o = ik_options_from_flags(robot, f);
     o.refine = !f.no_refine;
     IkWorkspace ws(robot);
     const IkSolution s = solve_ik(robot, ws, c, nullptr, o);

@@ -85,7 +85,7 @@ Runner register_path(CLI::App& app) {
     PathFlags& f = *flags;
     const Robot robot = load_robot(f.ik.solve.robot);
     print_robot_warnings(robot);
-    IkOptions o = ik_options_from_flags(f.ik);
+    IkOptions o = ik_options_from_flags(robot, f.ik);
     o.refine = f.ik.refine;
     IkWorkspace ws(robot);
     if (!f.generate.empty()) {

@@ -109,7 +109,7 @@ struct RunFlags {
   bool resume = false;
   double flush_interval = 5.0;
   double progress_interval = 5.0;
-  int deflate = 4;
+  int deflate = 0;  // shuffle only: README "Compression"
   bool no_space_check = false;
   std::string distribution = "dynamic";  ///< MPI build only
 };
@@ -220,10 +220,13 @@ int report_run(const out::RunReport& r, const RunFlags& f, const std::string& re
     if (mpi) std::cerr << ", " << r.ranks << " rank(s) x " << r.threads << " thread(s), " << r.distribution;
     std::cerr << ", failures: " << r.failures << ", wall time " << rate << "\n";
     if (!mpi) {
-      char wr[160];
+      char wr[256];
       std::snprintf(wr, sizeof wr,
-                    "writer: %.2f s in the writer on the calling thread, %.1f %% of the wall time", r.write_seconds,
-                    r.wall_seconds > 0 ? 100 * r.write_seconds / r.wall_seconds : 0.0);
+                    "writer: %.2f s in the writer on the calling thread, %.1f %% of the wall time; compression "
+                    "%.2f s CPU on the workers, %.1f %% of the run's CPU time",
+                    r.write_seconds, r.wall_seconds > 0 ? 100 * r.write_seconds / r.wall_seconds : 0.0,
+                    r.encode_cpu_seconds,
+                    r.compute_cpu_seconds > 0 ? 100 * r.encode_cpu_seconds / r.compute_cpu_seconds : 0.0);
       std::cerr << wr << "\n";
     }
   }
@@ -330,8 +333,9 @@ Runner register_run(CLI::App& app) {
                   "Flush the file at least this often [s] (default 5; a kill loses at most this much)")
       ->check(number_in(0.0, 3600.0));
   sub->add_option("--deflate", f->deflate,
-                  "Deflate level of the datasets, 0 (shuffle only, fastest) to 9 (default 4); "
-                  "the data read back is the same")
+                  "Deflate level of the datasets, 0 (shuffle only, the default: fastest) to 9; 1 stores "
+                  "11-25 % fewer bytes for 3-50 % more CPU, higher levels about 1 % fewer still; the data "
+                  "read back is the same")
       ->check(integer_in(0, 9));
   sub->add_flag("--no-space-check", f->no_space_check,
                 "Start even if the free space is below the study's uncompressed size estimate");

@@ -31,6 +31,7 @@ struct IkFlags {
   int max_iterations = 0;
   bool no_refine = false;           ///< ik: refine is on by default
   bool refine = false;              ///< path: refine is off by default
+  bool respect_limits = false;      ///< the robot's rod displacement / feed limits bound the IK
 };
 
 /// Adds the flags common to ik and path; the descriptions of --feed, --base-rotation and
@@ -54,6 +55,9 @@ inline void add_ik_flags(CLI::App* app, IkFlags* f, bool path) {
   app->add_option("--position-tolerance", f->position_tolerance, "IK position tolerance (default 1nm) [m]");
   app->add_option("--rotation-tolerance", f->rotation_tolerance, "IK orientation tolerance (default 1e-8) [rad]");
   app->add_option("--max-feed", f->max_feed, "Upper bound of a free feed (default: none) [m]");
+  app->add_flag("--respect-limits", f->respect_limits,
+                "Bound the IK by the robot's rod_displacement and feed limits (its limits: map), as "
+                "ik.respect_limits in a study");
   app->add_option("--max-iterations", f->max_iterations, "IK iteration budget per stage (default 50)")
       ->check(integer_in(1, limits::kMaxIterations));
 }
@@ -71,7 +75,9 @@ inline IkConditions ik_conditions_from_flags(const Robot& robot, const IkFlags& 
   return k;
 }
 
-inline IkOptions ik_options_from_flags(const IkFlags& f) {
+/// The IK options of the flags for `robot` (--respect-limits reads its limits). Throws
+/// InputError naming the flag.
+inline IkOptions ik_options_from_flags(const Robot& robot, const IkFlags& f) {
   const FkOptions fo = options_from_flags(f.solve);
   IkOptions o;
   o.integrator = fo.integrator;
@@ -92,6 +98,11 @@ inline IkOptions ik_options_from_flags(const IkFlags& f) {
   }
   if (!f.max_feed.empty()) o.max_feed = quantity_in(f.max_feed, Dimension::length, "--max-feed", 0.0, INFINITY);
   if (f.max_iterations > 0) o.max_iterations = f.max_iterations;
+  if (f.respect_limits && !apply_limit_bounds(robot.spec().limits, robot.num_segments(), &o)) {
+    throw InputError("--respect-limits: the robot (" +
+                     (f.solve.robot.empty() ? std::string("the embedded paper robot") : f.solve.robot) + ") has no rod_displacement or feed limit in its limits: map; the IK bounds those two "
+                     "(the other limits are reported per point)");
+  }
   std::string err;
   if (!o.IsValid(&err)) {
     // Name the flag rather than the option field where they differ.

@@ -337,23 +337,11 @@ void read_ik_outputs(const YamlNode& o, Study* study) {
 }
 
 /// ik.respect_limits: the robot's rod displacement and feed limits become box constraints
-/// of the IK (IkOptions::max_rod_displacement, min_feed, max_feed; README "Limits").
+/// of the IK (apply_limit_bounds; README "Limits").
 void apply_limits(const YamlNode& n, const RobotSpec& robot, IkOptions* o) {
-  const RobotLimits& limits = robot.limits;
-  const int segments = static_cast<int>(robot.segments.size());
-  std::vector<double> qmax(segments, std::numeric_limits<double>::infinity());
-  bool any = false;
-  for (int i = 0; i < segments; ++i) {
-    if (const auto q = limits.of(i).rod_displacement) qmax[i] = *q, any = true;
-  }
-  if (!any && !limits.feed) {
+  if (!apply_limit_bounds(robot.limits, static_cast<int>(robot.segments.size()), o)) {
     n.fail("respect_limits: true needs a rod_displacement or feed limit in the robot's limits map "
            "(the IK bounds those two; the other limits are reported per point)");
-  }
-  if (any) o->max_rod_displacement = qmax;
-  if (limits.feed) {
-    o->min_feed = (*limits.feed)[0];
-    o->max_feed = std::min(o->max_feed, (*limits.feed)[1]);
   }
 }
 

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -98,8 +99,21 @@ std::optional<StudyWriter> open_writer(const StudySchema& schema, const fs::path
 }
 
 /// The compute phase: the engine's workers compute and encode rows, this thread writes them.
+/// CPU time of the calling thread (or, with CLOCK_PROCESS_CPUTIME_ID, of the process) [s].
+double cpu_seconds(clockid_t clock) {
+  timespec t{};
+  clock_gettime(clock, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+/// Time the calling thread spends in the writer, and CPU time the workers spend encoding.
+struct ComputeCosts {
+  double write_seconds = 0;
+  std::atomic<std::int64_t> encode_cpu_ns{0};
+};
+
 grid::RunSummary compute_rows(const grid::Engine& engine, StudyWriter& writer, const std::vector<std::size_t>& rows,
-                              const RunOptions& options, RunObserver& obs, int threads, double* write_seconds) {
+                              const RunOptions& options, RunObserver& obs, int threads, ComputeCosts* costs) {
   grid::EngineOptions eo;
   eo.backend = options.backend;
   eo.threads = threads;
@@ -107,17 +121,19 @@ grid::RunSummary compute_rows(const grid::Engine& engine, StudyWriter& writer, c
   // filters would); the calling thread only writes the finished chunks.
   const StudySchema& wschema = writer.schema();
   const WriterOptions& wopts = writer.options();
-  eo.encode = [&wschema, &wopts](grid::RowResult& r) {
+  eo.encode = [&wschema, &wopts, costs](grid::RowResult& r) {
     thread_local std::vector<ConstBuffer> views;
+    const double c0 = cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
     r.views(&views);
     StudyWriter::encode_row(wschema, wopts, std::span<const ConstBuffer>(views), &r.encoded, &r.encode_scratch);
+    costs->encode_cpu_ns += static_cast<std::int64_t>(1e9 * (cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - c0));
   };
   return engine.run(
       rows, eo,
       [&](const grid::RowResult& r) {
         const auto w0 = std::chrono::steady_clock::now();
         writer.write_encoded_row(r.row, r.encoded);
-        *write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+        costs->write_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
       },
       [&](const grid::Progress& p) { obs.progress(p); }, options.stop);
 }
@@ -168,8 +184,12 @@ RunReport run_serial(const grid::Study& study, const grid::Engine& engine, const
   start.note = resume_note(rep.resume);
   obs.started(start);
   obs.phase(RunPhase::compute);
-  double write_seconds = 0;  // time the calling thread spends in the writer (I/O only)
-  const grid::RunSummary sum = compute_rows(engine, *writer, rows, options, obs, threads, &write_seconds);
+  ComputeCosts costs;
+  const double cpu0 = cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
+  const grid::RunSummary sum = compute_rows(engine, *writer, rows, options, obs, threads, &costs);
+  rep.compute_cpu_seconds = cpu_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
+  rep.encode_cpu_seconds = 1e-9 * static_cast<double>(costs.encode_cpu_ns.load());
+  const double write_seconds = costs.write_seconds;
   obs.computed();
 
   rep.rows_this_run = sum.rows_done;

@@ -49,7 +49,7 @@ struct RunOptions {
   int threads = 0;
   bool resume = false;  ///< continue `output.partial` (refused if the study changed)
   bool force = false;   ///< replace an existing output and discard a .partial
-  int deflate_level = 4;        ///< 0..9
+  int deflate_level = 0;        ///< 0..9; 0 = shuffle only (README "Compression")
   double flush_interval = 5.0;  ///< [s]: a killed run loses at most this much work
   /// The command that started the run, recorded in the `history` attribute.
   std::string command_line;
@@ -142,6 +142,11 @@ struct RunReport {
   std::string failures;  ///< grid::describe_failures of status_counts
   double wall_seconds = 0;
   double write_seconds = 0;  ///< serial: time the calling thread spent writing
+  /// Serial: CPU time the workers spent compressing rows (shuffle, deflate, Fletcher32),
+  /// and the process's CPU time over the compute phase (its share is what compression
+  /// costs, whatever else the machine is doing).
+  double encode_cpu_seconds = 0;
+  double compute_cpu_seconds = 0;
   int threads = 0;
   int ranks = 1;
   grid::Backend backend = grid::Backend::tbb;

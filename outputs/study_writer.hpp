@@ -98,7 +98,7 @@ struct ResumeReport {
 
 /// How a StudyWriter compresses, flushes and treats existing files.
 struct WriterOptions {
-  int deflate_level = 4;  ///< 0..9; 0 disables deflate
+  int deflate_level = 0;  ///< 0..9; 0 (default) disables deflate (README "Compression")
   bool shuffle = true;    ///< byte-shuffle filter before deflate
   /// Flush (H5Fflush, global scope) when this long has passed since the last flush,
   /// checked after each row [s]. A killed run loses at most this much work.

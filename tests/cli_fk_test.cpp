@@ -1,8 +1,10 @@
-// End-to-end checks of `vcmap fk`: JSON names scripts rely on, exit codes, and error
+// End-to-end checks of `vcmap fk` (and `ik --respect-limits`): JSON names scripts rely on, exit codes, and error
 // messages that name the flag, the value and what was expected.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -78,6 +80,63 @@ TEST(CliFk, RobotFileIsUsed) {
   ASSERT_EQ(r.code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["vc"]["mu"].size(), 1u);
+}
+
+}  // namespace
+
+namespace {
+
+/// The paper robot's file with `limits` appended, written under the test's temp dir.
+std::string robot_with_limits(const std::string& name, const std::string& limits) {
+  const std::string path = ::testing::TempDir() + name;
+  std::string text = vcmap::cli_testing::slurp(VCMAP_SOURCE_DIR "/configs/paper_robot.yaml");
+  text += "\nlimits: " + limits + "\n";
+  FILE* f = std::fopen(path.c_str(), "w");
+  std::fputs(text.c_str(), f);
+  std::fclose(f);
+  return path;
+}
+
+double largest_rod_displacement(const nlohmann::json& j) {
+  double q = 0;
+  for (const auto& seg : j["actuation"]["rod_displacements"])
+    for (const auto& v : seg) q = std::max(q, std::abs(v.get<double>()));
+  return q;
+}
+
+TEST(CliIk, RespectLimitsBoundsRodDisplacementAndFeed) {
+  // A target the unbounded IK reaches with more than 0.3 mm on some rod and a feed over
+  // 20 mm; with --respect-limits the answer stays inside the robot's box.
+  const std::string robot = robot_with_limits("ik_limits.yaml", "{rod_displacement: 0.3mm, feed: [5mm, 20mm]}");
+  const std::string ik = "ik --robot " + robot + " --target-position 30mm,9mm,95mm --position-only --json";
+  const Result free = run(ik);
+  ASSERT_EQ(free.code, 0) << free.out;
+  const auto jf = nlohmann::json::parse(free.out);
+  ASSERT_EQ(jf["status"], "converged");
+  EXPECT_TRUE(largest_rod_displacement(jf) > 0.3e-3 || jf["feed"].get<double>() > 20e-3) << free.out;
+  // The box excludes the free answer; the bounded IK ends at the closest pose inside the
+  // box (exit 1: unreachable) or at another converged actuation inside it (exit 0).
+  const Result bounded = run(ik + " --respect-limits");
+  ASSERT_TRUE(bounded.code == 0 || bounded.code == 1) << bounded.out;
+  const auto jb = nlohmann::json::parse(bounded.out.substr(0, bounded.out.rfind('}') + 1));
+  EXPECT_EQ(jb["status"], bounded.code == 0 ? "converged" : "unreachable");
+  EXPECT_LE(largest_rod_displacement(jb), 0.3e-3 * (1 + 1e-12)) << bounded.out;
+  EXPECT_GE(jb["feed"].get<double>(), 5e-3 * (1 - 1e-12));
+  EXPECT_LE(jb["feed"].get<double>(), 20e-3 * (1 + 1e-12));
+}
+
+TEST(CliIk, RespectLimitsWithoutABoundIsRefusedNamingTheFlag) {
+  const std::string robot = robot_with_limits("ik_strain_only.yaml", "{rod_strain: 4%}");
+  for (const std::string cmd : {"ik --target-position 10mm,0,95mm --position-only", "path --generate-paper-path p.csv"}) {
+    const Result r = run(cmd + " --robot " + robot + " --respect-limits");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_NE(r.out.find("--respect-limits: the robot (" + robot + ") has no rod_displacement or feed limit"),
+              std::string::npos)
+        << r.out;
+  }
+  const Result r = run("ik --target-position 10mm,0,95mm --respect-limits");  // the embedded robot has none
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("the embedded paper robot"), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -108,6 +108,9 @@ TEST_F(FaultsCli, ASecondRunOfAStudyBeingWrittenIsToldItIsBusy) {
   const Child c = spawn_with({"run", study_, "-o", "out.h5", "--threads", "1", "--progress-interval", "0.02"},
                              dir_, 0, false);
   ASSERT_TRUE(wait_progress(c, 5.0, std::chrono::seconds(60))) << slurp(c.err);
+  // Paused, so that it is still writing (and holds its lock) however fast the machine
+  // finishes the study; SIGCONT below lets it go on.
+  ASSERT_EQ(kill(c.pid, SIGSTOP), 0);
   for (const std::vector<std::string>& extra : {std::vector<std::string>{}, {"--force"}, {"--resume"}}) {
     std::vector<std::string> args = {"run", study_, "-o", "out.h5"};
     args.insert(args.end(), extra.begin(), extra.end());
@@ -117,7 +120,8 @@ TEST_F(FaultsCli, ASecondRunOfAStudyBeingWrittenIsToldItIsBusy) {
     EXPECT_EQ(second.err.find("resume it"), std::string::npos) << second.err;
     EXPECT_EQ(second.err.find("to continue the interrupted run"), std::string::npos) << second.err;
   }
-  ASSERT_EQ(kill(c.pid, SIGINT), 0);
+  ASSERT_EQ(kill(c.pid, SIGINT), 0);  // pending until it runs again
+  ASSERT_EQ(kill(c.pid, SIGCONT), 0);
   EXPECT_EQ(wait_for(c), 128 + SIGINT);
 }
 

@@ -196,7 +196,11 @@ TEST(H5Writer, ReadersSeeCoordinatesUnitsAndNaN) {
   const StudySchema s = synthetic_schema();
   const std::set<std::size_t> skip{4, 9};
   const fs::path path = dir / "study.h5";
-  write_rows(path, s, skip).finalize({}, true);
+  // Deflated (as `--deflate 4`): the readers must read the compressed layout; the default
+  // (shuffle only) is read in the other tests.
+  WriterOptions deflated;
+  deflated.deflate_level = 4;
+  write_rows(path, s, skip, deflated).finalize({}, true);
 
   const ArrayData tip = expected(s, "tip_position", skip);
   std::ofstream(dir / "tip.f64", std::ios::binary)

@@ -694,8 +694,10 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
       break;
     default:
       sum.status = IkStatus::unreachable;
-      sum.message = "unreachable: no actuation" +
-                    std::string(c.feed ? "" : std::isfinite(o.max_feed) ? " with 0 <= feed <= max_feed" : " with feed >= 0") +
+      sum.message = "unreachable: no actuation" + std::string(o.has_bounds() ? " inside the bounds" : "") +
+                    std::string(c.feed                      ? ""
+                                : std::isfinite(o.max_feed) ? " with min_feed <= feed <= max_feed"
+                                                            : " with feed >= min_feed") +
                     " reduces the weighted error by 1 % over 10 iterations; closest pose: " + errs;
   }
   return true;

@@ -1,5 +1,6 @@
 #include "core/solvers/ik_types.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -27,6 +28,21 @@ const char* to_string(IkStatus s) {
     case IkStatus::invalid_input: return "invalid_input";
   }
   return "unknown";
+}
+
+bool apply_limit_bounds(const RobotLimits& limits, int segments, IkOptions* o) {
+  std::vector<double> qmax(static_cast<std::size_t>(segments), std::numeric_limits<double>::infinity());
+  bool any = false;
+  for (int i = 0; i < segments; ++i) {
+    if (const auto q = limits.of(i).rod_displacement) qmax[static_cast<std::size_t>(i)] = *q, any = true;
+  }
+  if (!any && !limits.feed) return false;
+  if (any) o->max_rod_displacement = qmax;
+  if (limits.feed) {
+    o->min_feed = (*limits.feed)[0];
+    o->max_feed = std::min(o->max_feed, (*limits.feed)[1]);
+  }
+  return true;
 }
 
 bool IkOptions::IsValid(std::string* error) const {

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/model/conditions.hpp"
+#include "core/model/robot_limits.hpp"
 #include "core/solvers/fk.hpp"
 #include "core/model/vcm.hpp"
 
@@ -117,5 +118,12 @@ struct IkOptions {
   /// True if all fields are in range; otherwise `error` names the field, value and rule.
   bool IsValid(std::string* error) const;
 };
+
+/// Makes the limits the IK can take as bounds (README "Limits", respect_limits) bounds of
+/// `o`: each segment's rod_displacement limit becomes max_rod_displacement, the feed
+/// limit [min, max] bounds a free feed (max_feed keeps the smaller of the two). The other
+/// limits (rod strain and force, bend angle) are not bounds of the IK; they are reported
+/// per point. Returns false, leaving `o` unchanged, when `limits` has neither bound.
+bool apply_limit_bounds(const RobotLimits& limits, int segments, IkOptions* o);
 
 }  // namespace vcmap

@@ -252,7 +252,7 @@ py::dict validate_py(const py::object& study_arg) {
 void bind_studies(py::module_& m) {
   m.def("_run_study", &run_study_py, py::arg("study"), py::arg("out"), py::arg("threads") = py::none(),
         py::arg("backend") = "tbb", py::arg("resume") = false, py::arg("force") = false,
-        py::arg("progress") = py::none(), py::arg("deflate") = 4, py::arg("flush_interval") = 5.0,
+        py::arg("progress") = py::none(), py::arg("deflate") = 0, py::arg("flush_interval") = 5.0,
         "The library's study runner (vcmap.run_study wraps it); returns the run report as a dict.");
   m.def("validate", &validate_py, py::arg("study"),
         R"doc(Checks a study without running it and returns its size, as `vcmap validate` prints it.

@@ -145,7 +145,7 @@ def _load_dataset(path):
     raise OSError("cannot open %s with xarray (%s)" % (path, "; ".join(errors)))
 
 
-def run_study(study, out, threads=None, backend="tbb", resume=False, force=False, progress=True, deflate=4,
+def run_study(study, out, threads=None, backend="tbb", resume=False, force=False, progress=True, deflate=0,
               flush_interval=5.0):
     """Runs a study into the HDF5 file `out` and returns it as an xarray.Dataset (in memory).
 
@@ -166,7 +166,8 @@ def run_study(study, out, threads=None, backend="tbb", resume=False, force=False
         (rows_done, rows_total, points_done, points_total of this run, elapsed [s],
         status_counts {status: points}, done: True once at the end of the compute phase).
         An exception it raises stops the run (the .partial is kept) and is re-raised.
-    deflate: deflate level 0..9 of the datasets. flush_interval: flush the file at
+    deflate: deflate level 0..9 of the datasets (0, the default, is shuffle only; 1
+        stores 11-25 % fewer bytes for 3-50 % more CPU: README "Compression"). flush_interval: flush the file at
         least this often [s].
 
     Ctrl-C (KeyboardInterrupt) stops the run as SIGINT stops `vcmap run`: the rows in
