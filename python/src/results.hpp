@@ -28,7 +28,13 @@ struct FkResult : Result {
   py::object lazy(const std::string& name) const;
 };
 struct StiffnessResult : Result {};
-struct IkResult : Result {};
+/// Keeps the FK check's solve (the commanded actuation) for the rod loads, limits and
+/// dexterity attributes, built when first read (python/src/analysis.hpp).
+struct IkResult : Result {
+  std::shared_ptr<const Robot> robot;
+  FkOptions check_options;
+  FkSolution check;  ///< not converged (default status) when there was no answer to check
+};
 struct DisksResult : Result {};
 
 /// Makes a result of type T (shared_ptr held) and returns it as a Python object with the

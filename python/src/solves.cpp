@@ -14,6 +14,7 @@
 #include "core/reference/lumped_rod.hpp"
 #include "core/solvers/stiffness.hpp"
 #include "results.hpp"
+#include "analysis.hpp"
 
 namespace vcmap::py_bind {
 
@@ -449,7 +450,11 @@ py::object ik(const py::object& robot_arg, const SolveArgs& a, const IkArgs& k) 
   ccd["rotation_error"] = cc.rotation_error;
   at["cc"] = namespace_of(ccd);
   at["solver"] = ik_summary_dict(s.summary);
-  return make_result(std::make_shared<IkResult>(), at);
+  auto res = std::make_shared<IkResult>();
+  res->robot = rp;
+  res->check_options = fo;
+  if (have) res->check = std::move(chk);
+  return make_result(res, at);
 }
 
 // ---- disks -----------------------------------------------------------------------------
@@ -581,25 +586,25 @@ cc_tip_position, cc_tip_rotation, cc_ring_positions, cc_theta, cc_delta; discrep
 [m], discrepancy_angle [rad], discrepancy_shape [m] (max over `sigma`, 101 samples);
 solver (dict: status, iterations, integrations, jacobian_evaluations, initial_residual,
 residual, message); seconds: wall-clock time of the C++ work (solve, CC, discrepancy).
-Physical outputs are NaN when the solve did not converge.)doc")
+Built when first read (one recording integration; as vcmap fk --json and the studies):
+rod_forces [N] (tension > 0, the actuator's force), rod_max_strain [1] (largest surface
+strain |eps| + d/2 |u|), rod_max_strain_arc [m] (where), rod_max_stress [Pa]: lists per
+segment, one (m_i,) array each, rods in config order; the verdict against the robot's
+`limits:`: feasible (bool), limit_margin (smallest relative margin, < 0 violated, inf
+without limits), binding_limit ("none", "rod_strain", "rod_force", "rod_displacement",
+"feed", "bend_angle"). Dexterity (one AD integration and the tip compliance):
+manipulability (Yoshikawa, of d p_tip / d alpha), inverse_condition (0..1),
+actuation_jacobian (6, 2n) d[p; theta]/d alpha, principal_stiffness (3,) [N/m] ascending.
+Physical outputs are NaN (and feasible False) when the solve did not converge.)doc")
       .def("__getattr__",
            [](const py::object& self, const std::string& name) {
-             py::object v = self.cast<const FkResult&>().lazy(name);
-             py::setattr(self, name.c_str(), v);  // cached: built once
-             return v;
+             const FkResult& r = self.cast<const FkResult&>();
+             return analysed_attr(self, *r.robot, &r.solution, r.options, name,
+                                  [&] { return r.lazy(name); });
            })
-      .def("__dir__",
-           [](const py::object& self) {
-             py::list names = py::module_::import("builtins").attr("object").attr("__dir__")(self);
-             for (const std::string& k : FkResult::lazy_names()) names.append(k);
-             return py::module_::import("builtins").attr("sorted")(py::set(names));
-           })
-      .def("to_dict",
-           [](const py::object& self) {
-             for (const std::string& k : FkResult::lazy_names()) py::object v = self.attr(k.c_str());
-             return py::dict(self.attr("__dict__"));
-           },
-           "The attributes as a dict (a copy).")
+      .def("__dir__", [](const py::object& self) { return lazy_dir(self, FkResult::lazy_names()); })
+      .def("to_dict", [](const py::object& self) { return lazy_dict(self, FkResult::lazy_names()); },
+           "The attributes as a dict (a copy; builds every attribute, incl. rod loads and dexterity).")
       .def("shape", &fk_shape, py::arg("samples") = py::none(),
            "VC backbone positions (K, 3) [m] at normalised arc lengths sigma in [0, 1] over stem, "
            "segments and end effector: samples=K evenly spaced, or a sequence of sigma "
@@ -630,7 +635,21 @@ the answer (as vcmap ik): check_status, check_tip_position, check_tip_rotation,
 check_ring_position, check_ring_rotation, check_position_error [m],
 check_rotation_error [rad]; cc: the CC model's IK answer (status, theta, delta, alpha,
 rod_displacements, feed, base_rotation, reached_position, reached_rotation,
-position_error, rotation_error, message); solver (dict).)doc");
+position_error, rotation_error, message); solver (dict).
+At the FK check's solve, built when first read (NaN / infeasible without a converged
+check): rod_forces, rod_max_strain, rod_max_strain_arc, rod_max_stress, feasible,
+limit_margin, binding_limit; manipulability, inverse_condition, actuation_jacobian,
+principal_stiffness (as FkResult).)doc")
+      .def("__getattr__",
+           [](const py::object& self, const std::string& name) {
+             const IkResult& r = self.cast<const IkResult&>();
+             return analysed_attr(self, *r.robot, &r.check, r.check_options, name, [&]() -> py::object {
+               throw py::attribute_error("'IkResult' object has no attribute '" + name + "'");
+             });
+           })
+      .def("__dir__", [](const py::object& self) { return lazy_dir(self, {}); })
+      .def("to_dict", [](const py::object& self) { return lazy_dict(self, {}); },
+           "The attributes as a dict (a copy; builds every attribute, incl. rod loads and dexterity).");
   py::class_<DisksResult, Result, std::shared_ptr<DisksResult>>(m, "DisksResult", py::dynamic_attr(),
       R"doc(Result of vcmap.disks (VCM vs the discrete-disk reference model).
 
