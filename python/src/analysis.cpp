@@ -139,4 +139,95 @@ py::dict lazy_dict(const py::object& self, const std::vector<std::string>& own) 
   return py::dict(self.attr("__dict__"));
 }
 
+namespace {
+
+py::array_t<double> nan_filled(std::vector<py::ssize_t> shape, double** data) {
+  py::array_t<double> a(shape);
+  *data = a.mutable_data();
+  std::fill(*data, *data + a.size(), NAN);
+  return a;
+}
+
+}  // namespace
+
+BatchAnalysis::BatchAnalysis(const Robot& robot, py::ssize_t points, bool rod_loads, bool dexterity)
+    : robot_(robot), rod_loads_(rod_loads), dexterity_(dexterity) {
+  rods_ = robot.total_rods();
+  cols_ = 2 * robot.num_segments();
+  if (rod_loads_) {
+    force_ = nan_filled({points, rods_}, &force_p_);
+    strain_ = nan_filled({points, rods_}, &strain_p_);
+    arc_ = nan_filled({points, rods_}, &arc_p_);
+    stress_ = nan_filled({points, rods_}, &stress_p_);
+    margin_ = nan_filled({points}, &margin_p_);
+    feasible_ = py::array_t<bool>(std::vector<py::ssize_t>{points});
+    feasible_p_ = feasible_.mutable_data();
+    std::fill(feasible_p_, feasible_p_ + points, false);
+    binding_ = py::array_t<std::uint8_t>(std::vector<py::ssize_t>{points});
+    binding_p_ = binding_.mutable_data();
+    std::fill(binding_p_, binding_p_ + points, std::uint8_t{0});
+  }
+  if (dexterity_) {
+    manip_ = nan_filled({points}, &manip_p_);
+    invcond_ = nan_filled({points}, &invcond_p_);
+    jac_ = nan_filled({points, 6, cols_}, &jac_p_);
+    principal_ = nan_filled({points, 3}, &principal_p_);
+  }
+}
+
+void BatchAnalysis::store(std::size_t i, const FkSolution* sol, const FkOptions& opt, Workspace& ws,
+                          std::optional<StiffnessWorkspace>* sws) {
+  if (sol != nullptr && !sol->summary.ok()) sol = nullptr;
+  if (rod_loads_ && sol != nullptr) {
+    const RodLoads loads = rod_loads(robot_, *sol, opt);
+    std::size_t q = i * static_cast<std::size_t>(rods_);
+    if (loads.ok) {
+      for (const auto& seg : loads.segments)
+        for (const RodLoad& r : seg) {
+          force_p_[q] = r.force, strain_p_[q] = r.max_strain, arc_p_[q] = r.max_strain_arc;
+          stress_p_[q++] = r.max_stress;
+        }
+    }
+    const Feasibility f = evaluate_limits(robot_, robot_.spec().limits, loads, sol->alpha, sol->conditions.feed);
+    feasible_p_[i] = f.feasible;
+    margin_p_[i] = f.margin;
+    binding_p_[i] = static_cast<std::uint8_t>(f.binding);
+  }
+  if (dexterity_ && sol != nullptr) {
+    const Dexterity d = vcmap::dexterity(robot_, ws, *sol, opt);
+    if (d.ok) {
+      manip_p_[i] = d.manipulability;
+      invcond_p_[i] = d.inverse_condition;
+      for (int r = 0; r < 6; ++r)
+        for (py::ssize_t c = 0; c < cols_; ++c) jac_p_[(i * 6 + r) * cols_ + c] = d.jacobian(r, c);
+    }
+    if (!*sws) sws->emplace(robot_);
+    Compliance cm;
+    if (vcm_compliance(robot_, **sws, *sol, opt, StiffnessOptions{}, &cm)) {
+      const Eigen::Vector3d k = principal_stiffness(cm.C);
+      for (int a = 0; a < 3; ++a) principal_p_[3 * i + a] = k[a];
+    }
+  }
+}
+
+void BatchAnalysis::put(py::dict* r) const {
+  if (rod_loads_) {
+    (*r)["rod_forces"] = force_;
+    (*r)["rod_max_strain"] = strain_;
+    (*r)["rod_max_strain_arc"] = arc_;
+    (*r)["rod_max_stress"] = stress_;
+    (*r)["feasible"] = feasible_;
+    (*r)["limit_margin"] = margin_;
+    std::vector<std::string> names;
+    for (int k = 0; k <= static_cast<int>(LimitKind::bend_angle); ++k) names.push_back(limit_kind_name(k));
+    (*r)["binding_limit"] = py::module_::import("numpy").attr("array")(names).attr("__getitem__")(binding_);
+  }
+  if (dexterity_) {
+    (*r)["manipulability"] = manip_;
+    (*r)["inverse_condition"] = invcond_;
+    (*r)["actuation_jacobian"] = jac_;
+    (*r)["principal_stiffness"] = principal_;
+  }
+}
+
 }  // namespace vcmap::py_bind

@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "analysis.hpp"
 #include "common.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/solvers/cc_ik.hpp"
@@ -260,7 +261,7 @@ struct ErrorSlot {
 // ---- fk_batch --------------------------------------------------------------------------
 
 py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, bool warm_start,
-                  int chunk_size, int samples) {
+                  int chunk_size, int samples, bool want_loads, bool want_dexterity) {
   const std::shared_ptr<const Robot> rp = robot_of(robot_arg);
   const Robot& robot = *rp;
   const py::ssize_t n = robot.num_segments();
@@ -300,11 +301,13 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
         cc_shape.mutable_data()};
   FkOutputs outs;
   for (int k = 0; k < samples; ++k) outs.shape_samples.push_back(k / double(samples - 1));
+  BatchAnalysis analysis(robot, Np, want_loads, want_dexterity);
 
   ErrorSlot errors;
   const double seconds = solve_in_chunks(N, chunk_size, threads, [&](std::size_t begin, std::size_t end,
                                                                      const std::atomic<bool>& cancel) {
     Workspace ws(robot);
+    std::optional<StiffnessWorkspace> sws;
     FkGuess guess;
     bool have = false;
     for (std::size_t i = begin; i < end; ++i) {
@@ -373,6 +376,7 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
       out.dpos[i] = d.position;
       out.dang[i] = d.angle;
       if (K > 0) out.dshape[i] = d.shape;
+      if (want_loads || want_dexterity) analysis.store(i, &f, opt, ws, &sws);
     }
   });
   errors.raise();
@@ -404,6 +408,7 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
     r["cc_shape"] = cc_shape;
     r["discrepancy_shape"] = dshape;
   }
+  analysis.put(&r);
   r["seconds"] = seconds;
   return r;
 }
@@ -411,7 +416,7 @@ py::dict fk_batch(const py::object& robot_arg, const SolveArgs& a, int threads, 
 // ---- ik_batch --------------------------------------------------------------------------
 
 py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs& k, int threads,
-                  bool warm_start, int chunk_size) {
+                  bool warm_start, int chunk_size, bool want_loads, bool want_dexterity) {
   const std::shared_ptr<const Robot> rp = robot_of(robot_arg);
   const Robot& robot = *rp;
   const py::ssize_t n = robot.num_segments();
@@ -468,11 +473,13 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
     f.tolerance = 1e-12;
     return f;
   }();
+  BatchAnalysis analysis(robot, Np, want_loads, want_dexterity);
 
   ErrorSlot errors;
   const double seconds = solve_in_chunks(N, chunk_size, threads, [&](std::size_t begin, std::size_t end,
                                                                      const std::atomic<bool>& cancel) {
     IkWorkspace ws(robot);
+    std::optional<StiffnessWorkspace> sws;
     IkGuess guess;
     bool have = false;
     for (std::size_t i = begin; i < end; ++i) {
@@ -552,6 +559,8 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
           out.chk_perr[i] = (cf.p - ic.target.p).norm();
           out.chk_rerr[i] = ic.target.orientation ? rotation_angle_between(cf.R, ic.target.R) : 0.0;
         }
+        // Rod loads, limits and dexterity at the IK actuation, from the check's solve.
+        if (want_loads || want_dexterity) analysis.store(i, &chk, check_options, ws.fk, &sws);
       }
       out.feed[i] = s.feed;
       out.phi[i] = s.base_rotation;
@@ -625,9 +634,17 @@ py::dict ik_batch(const py::object& robot_arg, const SolveArgs& a, const IkArgs&
   r["cc_reached_rotation"] = cc_R;
   r["cc_position_error"] = cc_perr;
   r["cc_rotation_error"] = cc_rerr;
+  analysis.put(&r);
   r["seconds"] = seconds;
   return r;
 }
+
+constexpr const char* kAnalysisDoc = R"doc(
+rod_loads=True adds the FkResult attributes of the same names per point: rod_forces,
+rod_max_strain, rod_max_strain_arc, rod_max_stress (N, total rods) (segments in order, as
+rod_displacements), feasible (N,) bool, limit_margin (N,), binding_limit (N,) str;
+dexterity=True adds manipulability, inverse_condition (N,), actuation_jacobian (N, 6, 2n),
+principal_stiffness (N, 3) [N/m] (ik_batch: at the FK check's solve, as vcmap.ik).)doc";
 
 constexpr const char* kBatchDoc = R"doc(
 Per-point inputs are arrays with N rows (theta, delta (N, n) [rad]; feed, base_rotation
@@ -652,11 +669,12 @@ void bind_batches(py::module_& m) {
          py::object base_rotation, py::object tip_force, py::object tip_moment,
          py::object distributed_force, py::object distributed_moment, py::object ring_force,
          py::object ring_moment, py::object steps, py::object integrator, py::object jacobian,
-         py::object tolerance, py::object threads, bool warm_start, int chunk_size, int samples) {
+         py::object tolerance, py::object threads, bool warm_start, int chunk_size, int samples,
+         bool rod_loads, bool dexterity) {
         SolveArgs a{theta, delta, rods, feed, base_rotation, tip_force, tip_moment, distributed_force,
                     distributed_moment, ring_force, ring_moment, steps, integrator, jacobian, tolerance};
         const int t = given(threads) ? integer_in(threads, "threads", 1, 1024) : 0;
-        return fk_batch(robot, a, t, warm_start, chunk_size, samples);
+        return fk_batch(robot, a, t, warm_start, chunk_size, samples, rod_loads, dexterity);
       },
       py::arg("robot") = py::none(), py::kw_only(), py::arg("theta") = py::none(), py::arg("delta") = py::none(),
       py::arg("rods") = py::none(), py::arg("feed") = py::none(), py::arg("base_rotation") = py::none(),
@@ -665,7 +683,7 @@ void bind_batches(py::module_& m) {
       py::arg("ring_force") = py::none(), py::arg("ring_moment") = py::none(), py::arg("steps") = py::none(),
       py::arg("integrator") = "rk4", py::arg("jacobian") = "ad", py::arg("tolerance") = py::none(),
       py::arg("threads") = py::none(), py::arg("warm_start") = true, py::arg("chunk_size") = 32,
-      py::arg("samples") = 0,
+      py::arg("samples") = 0, py::arg("rod_loads") = false, py::arg("dexterity") = false,
       (std::string(R"doc(Forward kinematics of N configurations (the VC and CC models, as vcmap.fk).
 
   b = vcmap.fk_batch(theta=np.c_[t1, t2], delta=np.zeros((N, 2)), tip_force=[0, 0.196, 0])
@@ -680,7 +698,7 @@ discrepancy_angle [rad]; with samples=K >= 2 also shape, cc_shape (N, K, 3) [m] 
 discrepancy_shape (N,) [m]. Solver options (steps, integrator, jacobian, tolerance) as
 vcmap.fk. Instead of theta/delta: rods (N, total rods) or (total rods,) rod
 displacements [m] (segments in order, as IK's rod_displacements). ring_force [N] /
-ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap.fk.)doc") + kBatchDoc).c_str());
+ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap.fk.)doc") + kAnalysisDoc + kBatchDoc).c_str());
 
   m.def(
       "ik_batch",
@@ -691,14 +709,14 @@ ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap
          py::object ring_moment, py::object steps, py::object integrator, py::object jacobian,
          py::object tolerance, py::object position_tolerance, py::object rotation_tolerance,
          py::object max_feed, py::object max_iterations, py::object refine, py::object threads,
-         bool warm_start, int chunk_size) {
+         bool warm_start, int chunk_size, bool rod_loads, bool dexterity) {
         SolveArgs a{py::none(), py::none(), py::none(), feed, base_rotation, tip_force, tip_moment,
                     distributed_force, distributed_moment, ring_force, ring_moment, steps, integrator,
                     jacobian, tolerance};
         IkArgs k{target_position, target_rotation, target_frame, position_only, method,
                  position_tolerance, rotation_tolerance, max_feed, max_iterations, refine};
         const int t = given(threads) ? integer_in(threads, "threads", 1, 1024) : 0;
-        return ik_batch(robot, a, k, t, warm_start, chunk_size);
+        return ik_batch(robot, a, k, t, warm_start, chunk_size, rod_loads, dexterity);
       },
       py::arg("robot") = py::none(), py::kw_only(), py::arg("target_position") = py::none(),
       py::arg("target_rotation") = py::none(), py::arg("target_frame") = "tip",
@@ -711,6 +729,7 @@ ring_moment [N m]: (N, n, 3) or (n, 3), one load per ring, base to tip, as vcmap
       py::arg("position_tolerance") = py::none(), py::arg("rotation_tolerance") = py::none(),
       py::arg("max_feed") = py::none(), py::arg("max_iterations") = py::none(), py::arg("refine") = true,
       py::arg("threads") = py::none(), py::arg("warm_start") = true, py::arg("chunk_size") = 32,
+      py::arg("rod_loads") = false, py::arg("dexterity") = false,
       (std::string(R"doc(Inverse kinematics of N targets (as vcmap.ik, with the CC answer and the FK check).
 
   b = vcmap.ik_batch(target_position=path, tip_force=[0, "20g", 0])   # path (N, 3) [m]
@@ -730,7 +749,7 @@ target). The CC model's IK answer (IkResult.cc): cc_status (N,) str, cc_converge
 cc_delta (N, n) [rad], cc_alpha (N, n, 2), cc_rod_displacements (N, total rods) [m],
 cc_feed, cc_base_rotation (N,), cc_reached_position (N, 3), cc_reached_rotation (N, 3, 3),
 cc_position_error [m], cc_rotation_error [rad]. ring_force / ring_moment: (N, n, 3) or
-(n, 3) as in fk_batch.)doc") + kBatchDoc).c_str());
+(n, 3) as in fk_batch.)doc") + kAnalysisDoc + kBatchDoc).c_str());
 }
 
 }  // namespace vcmap::py_bind

@@ -149,3 +149,37 @@ def test_analysis_attributes_listed_and_cached(paper):
     assert {"rod_forces", "manipulability"} <= set(k.to_dict())
     with pytest.raises(AttributeError):
         k.no_such_attribute
+
+
+def test_batches_carry_the_single_solves_figures(paper, source_dir):
+    """fk_batch / ik_batch with rod_loads and dexterity: each point equals the single solve's
+    attributes (cold solves, warm_start=False), bit-identical for 1 and 2 threads."""
+    robot = vcmap.Robot.from_yaml_string(robot_with_limits(source_dir, "rod_force: 1.5N, rod_displacement: 0.4mm"))
+    t = np.radians(np.linspace(0, 100, 7))
+    theta, delta = np.c_[t, t / 2], np.c_[np.zeros(7), np.full(7, 1.0)]
+    kw = dict(theta=theta, delta=delta, tip_force=[0, 0.05, 0], rod_loads=True, dexterity=True, warm_start=False)
+    b1 = vcmap.fk_batch(robot, threads=1, chunk_size=2, **kw)
+    b2 = vcmap.fk_batch(robot, threads=2, chunk_size=2, **kw)
+    keys = ROD_KEYS + ("feasible", "limit_margin", "binding_limit", "manipulability", "inverse_condition",
+                       "actuation_jacobian", "principal_stiffness")
+    for key in keys:
+        np.testing.assert_array_equal(b1[key], b2[key], err_msg=key)
+    assert b1["rod_forces"].shape == (7, 8) and b1["actuation_jacobian"].shape == (7, 6, 4)
+    assert b1["feasible"].any() and not b1["feasible"].all()  # the limits bind inside the sweep
+    for i in range(7):
+        r = vcmap.fk(robot, theta=theta[i], delta=delta[i], tip_force=[0, 0.05, 0])
+        for key in ROD_KEYS:
+            np.testing.assert_array_equal(b1[key][i], np.concatenate(getattr(r, key)), err_msg=key)
+        assert (bool(b1["feasible"][i]), b1["limit_margin"][i], b1["binding_limit"][i]) == (
+            r.feasible, r.limit_margin, r.binding_limit)
+        for key in ("manipulability", "inverse_condition", "actuation_jacobian", "principal_stiffness"):
+            np.testing.assert_array_equal(b1[key][i], getattr(r, key), err_msg=key)
+    targets = np.array([[0.01, 0.0, 0.09], [0.02, -0.01, 0.085], [0.5, 0, 0]])
+    ik = vcmap.ik_batch(robot, target_position=targets, position_only=True, rod_loads=True, dexterity=True,
+                        warm_start=False)
+    for i, p in enumerate(targets):
+        k = vcmap.ik(robot, target_position=p, position_only=True)
+        np.testing.assert_array_equal(ik["rod_forces"][i], np.concatenate(k.rod_forces))
+        assert ik["binding_limit"][i] == k.binding_limit
+        np.testing.assert_array_equal(ik["manipulability"][i], k.manipulability)
+    assert "rod_forces" not in vcmap.fk_batch(robot, theta=theta)  # only on request
