@@ -136,7 +136,67 @@ TEST(PlotScript, RefusesBadOutputsCountsAndAnFkFileForReach) {
 TEST(PlotScript, LauncherRuns) {
   const CommandResult r = run_command(plot_cmd() + " --help");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("{list,map,shapes,stiffness,workspace,reach}"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("{list,map,shapes,stiffness,workspace,reach,pareto}"), std::string::npos) << r.output;
+}
+
+/// Runs tests/data/plot/NAME (a driver printing "check NAME ok|FAIL ..." and "case rc=..."
+/// lines) with `args`; expects every check in `checks` to print ok and none to fail.
+CommandResult run_checks(const std::string& name, const std::string& args, const std::vector<std::string>& checks) {
+  const std::string driver = std::string(VCMAP_SOURCE_DIR) + "/tests/data/plot/" + name;
+  const CommandResult r =
+      run_command(std::string(kPython) + " " + quote(driver) + " " + quote(VCMAP_SOURCE_DIR) + " " + args);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  for (const std::string& c : checks) EXPECT_NE(r.output.find("check " + c + " ok"), std::string::npos) << c << "\n" << r.output;
+  EXPECT_EQ(r.output.find(" FAIL"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("Traceback"), std::string::npos) << r.output;
+  return r;
+}
+
+// vcmap-plot pareto on a SUMMARY.h5 written with h5py to the summarize contract
+// (coordinates as dimension scales, units / long_name / better attributes): the ringed
+// points are exactly the non-dominated designs of a brute-force check in the senses of
+// `better` (ties and NaN included), connected along x, labelled with their design values
+// in mm and deg; better = none, a missing better, a missing variable and --x = --y are
+// refused with exit code 2.
+TEST(PlotScript, ParetoMarksExactlyTheNonDominatedDesigns) {
+  TempDir dir;
+  std::vector<std::string> checks = {"pareto_mask_brute_force"};
+  for (const char* pair : {"workspace_volume min_stiffness_x", "workspace_volume max_rod_strain",
+                           "max_rod_strain feasible_fraction"})
+    for (const char* what : {"front", "designs", "line", "labels", "axis_units", "colorbar"})
+      checks.push_back(std::string(what) + " " + pair);
+  const CommandResult r = run_checks("pareto_check.py", quote(dir.path().string()), checks);
+  for (const std::string& needle : std::vector<std::string>{
+           "case rc=0",
+           "case rc=2 vcmap-plot: error: --y point_count: better = none: a designer wants it neither higher nor "
+           "lower; a Pareto front needs better = higher or lower; variables that have one: feasible_fraction, "
+           "max_rod_strain, min_stiffness_x, workspace_volume",
+           "case rc=2 vcmap-plot: error: --x max_rod_force: no 'better' attribute",
+           "case rc=2 vcmap-plot: error: no variable 'workspace_volum' in the file; variables: feasible_fraction",
+           "case rc=2 vcmap-plot: error: --x and --y are both 'min_stiffness_x'"})
+    EXPECT_NE(r.output.find(needle), std::string::npos) << needle << "\n" << r.output;
+  ASSERT_TRUE(fs::exists(dir / "pareto.png"));
+  EXPECT_GT(fs::file_size(dir / "pareto.png"), 5'000u);
+}
+
+// Every figure shows SI data in deg and mm (N/m as stored), converting only what is drawn:
+// the axis label text and the drawn coordinates of map, stiffness, shapes, workspace and
+// reach against the file's values times 180/pi or 1000; --sel with a unit suffix selects
+// what its SI value selects, a suffix of another dimension is refused.
+TEST(PlotScript, FiguresShowDegreesAndMillimetres) {
+  TempDir dir;
+  const fs::path path = dir / "study.h5";
+  write_rows(path, synthetic_schema()).finalize({}, true);
+  const CommandResult r = run_checks(
+      "units_check.py", quote(path.string()) + " " + quote(dir.path().string()),
+      {"map_labels", "map_x_ticks_deg", "map_y_ticks_deg", "map_values_mm", "map_colorbar_mm", "map_sel_in_title",
+       "sel_suffix_equals_si", "stiffness_x_deg", "stiffness_N_per_m_kept", "stiffness_title", "shapes_mm",
+       "workspace_mm", "workspace_colour_deg", "reach_mm"});
+  for (const std::string& needle : std::vector<std::string>{
+           "case rc=2 vcmap-plot: error: --sel tip_force_y=20mm: unit 'mm' does not measure N: expected a number "
+           "in N or with a unit suffix (N, g, kN, kg, mN, mg, uN)",
+           "case rc=2 vcmap-plot: error: --sel tip_force_y=x1: not a number"})
+    EXPECT_NE(r.output.find(needle), std::string::npos) << needle << "\n" << r.output;
 }
 
 }  // namespace

@@ -13,15 +13,24 @@ unknown extension or a missing folder is refused before any work):
   vcmap-plot workspace out.h5 [--color tip_discrepancy]
   vcmap-plot reach     ik.h5 --x target_x --y target_y [--sel tip_force=0] [--cc cc_status]
 
+  vcmap-plot pareto    summary.h5 --x workspace_volume --y min_stiffness_x [--color VAR]
+
 Points whose status is not 0 (converged) are masked (drawn grey in maps, left out
 elsewhere); points never computed read as NaN and are masked too. Axes not given with
---sel (nor as --x/--y) are sliced at their middle value; --sel takes the nearest value.
-Axis labels come from each variable's long_name and units attributes.
+--sel (nor as --x/--y) are sliced at their middle value; --sel takes the nearest value,
+in SI or with a unit suffix (theta1=90deg, rod_diameter=0.4mm, tip_force=20g).
+Axis labels come from each variable's long_name and units attributes. The files are SI;
+figures show angles in deg, lengths in mm, volumes in cm^3, stresses in MPa (decided by
+the units attribute, see plot_units.py); the data is not changed.
 """
 
 import argparse
 import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import plot_units  # noqa: E402  (display units; next to this file)
+from plot_units import factor, format_value, unit_suffix  # noqa: E402
 
 np = xr = plt = matplotlib = None  # imported by load_modules(), after argument parsing
 
@@ -105,12 +114,14 @@ def require_axis(ds, name):
 
 
 def label(da, name=None):
-    """'long_name [units]' (units left out when dimensionless)."""
+    """'long_name [units]' in the units shown (deg, mm, ...; left out when dimensionless)."""
     text = da.attrs.get("long_name") or name or da.name
-    units = da.attrs.get("units", "")
-    if units and units != "1":
-        text += " [%s]" % units
-    return text
+    return text + unit_suffix(da.attrs.get("units", ""))
+
+
+def shown(da, values=None):
+    """The values of `da` (or `values` in its units) in the units figures show."""
+    return (da.values if values is None else values) * factor(da.attrs.get("units", ""))
 
 
 def parse_sel(items):
@@ -135,11 +146,11 @@ def select(ds, da, sel, keep=()):
         coord = ds[name] if name in ds.coords else None
         if coord is not None and np.issubdtype(coord.dtype, np.number):
             try:
-                value = float(raw)
-            except ValueError:
-                raise PlotError("--sel %s=%s: not a number" % (name, raw))
+                value = plot_units.parse_value(raw, coord.attrs.get("units", ""), "--sel " + name)
+            except plot_units.UnitError as e:
+                raise PlotError(str(e))
             da = da.sel({name: value}, method="nearest")
-            described.append("%s=%.4g" % (name, float(da[name])))
+            described.append("%s=%s" % (name, format_value(float(da[name]), coord.attrs.get("units", ""))))
         elif coord is not None:
             if raw not in [str(v) for v in coord.values]:
                 raise PlotError("--sel %s=%s: values are %s" % (name, raw, ", ".join(str(v) for v in coord.values)))
@@ -152,7 +163,7 @@ def select(ds, da, sel, keep=()):
         if name in da.dims and name not in keep:
             i = da.sizes[name] // 2
             da = da.isel({name: i})
-            described.append("%s=%.4g" % (name, float(ds[name][i])))
+            described.append("%s=%s" % (name, format_value(float(ds[name][i]), ds[name].attrs.get("units", ""))))
     return da, ", ".join(described)
 
 
@@ -206,8 +217,7 @@ def equal_3d(ax, xyz, min_fraction=0.35):
 
 
 def xyz_labels(ax, da):
-    units = da.attrs.get("units", "")
-    suffix = " [%s]" % units if units and units != "1" else ""
+    suffix = unit_suffix(da.attrs.get("units", ""))
     ax.set_xlabel("x" + suffix)
     ax.set_ylabel("y" + suffix)
     ax.set_zlabel("z" + suffix)
@@ -254,7 +264,8 @@ def cmd_map(ds, args):
     cmap = plt.get_cmap(args.cmap).copy()
     cmap.set_bad("0.85")
     values = da.transpose(y, x).values
-    mesh = ax.pcolormesh(ds[x].values, ds[y].values, np.ma.masked_invalid(values), cmap=cmap, shading="nearest")
+    mesh = ax.pcolormesh(shown(ds[x]), shown(ds[y]), np.ma.masked_invalid(shown(ds[args.var], values)), cmap=cmap,
+                         shading="nearest")
     fig.colorbar(mesh, ax=ax, label=label(ds[args.var], args.var))
     ax.set_xlabel(label(ds[x], x))
     ax.set_ylabel(label(ds[y], y))
@@ -284,8 +295,8 @@ def cmd_shapes(ds, args):
         if set(color.dims) - set(keep):
             raise PlotError("--color '%s' must be one value per point; it has dimensions %s" % (args.color, ", ".join(color.dims)))
     lead = [d for d in da.dims if d not in (sample_dim, xyz_dim)]
-    curves = da.transpose(*lead, sample_dim, xyz_dim).values.reshape(-1, da.sizes[sample_dim], 3)
-    cvals = color.transpose(*lead).values.reshape(-1) if color is not None else None
+    curves = shown(ds[args.var], da.transpose(*lead, sample_dim, xyz_dim).values.reshape(-1, da.sizes[sample_dim], 3))
+    cvals = shown(ds[args.color], color.transpose(*lead).values.reshape(-1)) if color is not None else None
     good = np.isfinite(curves).all(axis=(1, 2))
     idx = np.flatnonzero(good)
     if len(idx) == 0:
@@ -337,13 +348,12 @@ def cmd_stiffness(ds, args):
             ok = np.isfinite(k)
             failed, rigid = int(np.isnan(k).sum()), int(np.isposinf(k).sum())
             notes = (["%d failed" % failed] if failed else []) + (["%d rigid (inf)" % rigid] if rigid else [])
-            ax.plot(ds[x].values[ok], k[ok], style, color="C%d" % i, marker="o", ms=3,
+            ax.plot(shown(ds[x])[ok], shown(ds[name], k[ok]), style, color="C%d" % i, marker="o", ms=3,
                     label="%s (%s)" % (model, ", ".join(notes)) if notes else model)
-    units = first.attrs.get("units", "")
     for i, ax in enumerate(axs):
         ax.set_title("$k_%s$" % comps[i])
         ax.set_xlabel(label(ds[x], x))
-        ax.set_ylabel("$k_%s$%s" % (comps[i], " [%s]" % units if units else ""))
+        ax.set_ylabel("$k_%s$%s" % (comps[i], unit_suffix(first.attrs.get("units", ""))))
         if args.logy:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
@@ -362,14 +372,14 @@ def cmd_workspace(ds, args):
     axes = [a for a in grid_axes(ds) if a in da.dims and a not in sel]
     da = masked(ds, da, args.status)
     da, desc = select(ds, da, sel, keep=axes)
-    pts = points_xyz(da, xyz_dim)
+    pts = shown(ds[args.var], points_xyz(da, xyz_dim))
     cvals = None
     if args.color:
         c = masked(ds, color_source(ds, args.color, args.status), args.status)
         c, _ = select(ds, c, sel, keep=axes)
         if set(c.dims) - set(axes):
             raise PlotError("--color '%s' must be one value per point; it has dimensions %s" % (args.color, ", ".join(c.dims)))
-        cvals = c.transpose(*[d for d in da.dims if d != xyz_dim]).values.reshape(-1)
+        cvals = shown(ds[args.color], c.transpose(*[d for d in da.dims if d != xyz_dim]).values.reshape(-1))
     good = np.isfinite(pts).all(axis=1)
     if not good.any():
         raise PlotError("no converged points in the selection (%s)" % (desc or "everything"))
@@ -416,7 +426,7 @@ def cmd_reach(ds, args):
     cmap.set_bad("white")
     norm = matplotlib.colors.BoundaryNorm([v - 0.5 for v in values] + [values[-1] + 0.5], cmap.N)
     fig, ax = plt.subplots(figsize=(6.4, 5.2))
-    xs, ys = ds[x].values, ds[y].values
+    xs, ys = shown(ds[x]), shown(ds[y])
     ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), cmap=cmap, norm=norm, shading="nearest")
     handles = [matplotlib.patches.Patch(color=colors[i], label="%s (%d)" % (m, int(np.sum(grid == values[i]))))
                for i, m in enumerate(meanings) if i < len(colors)]
@@ -433,6 +443,119 @@ def cmd_reach(ds, args):
     ax.set_aspect("equal" if ds[x].attrs.get("units") == ds[y].attrs.get("units") else "auto")
     ax.set_title(args.title or "%s%s" % (st.attrs.get("long_name", args.var), " (" + desc + ")" if desc else ""),
                  fontsize=9)
+    return fig
+
+
+def pareto_mask(a, b):
+    """The non-dominated points when both `a` and `b` are to be maximised (finite values):
+    i is dominated when some j has a_j >= a_i and b_j >= b_i, one of them strictly; equal
+    points do not dominate each other. Sorted by a (descending) then b, a point survives
+    when its b beats every b of a strictly larger a and is the best b of its own a."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.zeros(len(a), dtype=bool)
+    order = np.lexsort((-b, -a))
+    best, i = -np.inf, 0
+    while i < len(order):
+        j = i
+        while j < len(order) and a[order[j]] == a[order[i]]:
+            j += 1
+        group = order[i:j]
+        top = b[group[0]]
+        if top > best:
+            keep[group[b[group] == top]] = True
+            best = top
+        i = j
+    return keep
+
+
+def ranked_var(ds, name, flag):
+    """A variable of a summary file to rank designs by, and its sense (+1 higher is better,
+    -1 lower): its `better` attribute must say which."""
+    da = require_var(ds, name)
+    sense = str(da.attrs.get("better", "")).strip()
+    if sense in ("higher", "lower"):
+        return da, 1.0 if sense == "higher" else -1.0
+    ranked = [v for v in ds.data_vars if str(ds[v].attrs.get("better", "")) in ("higher", "lower")]
+    why = "better = none: a designer wants it neither higher nor lower" if sense == "none" else \
+        "no 'better' attribute (not a vcmap summarize file?)" if not sense else "better = '%s'" % sense
+    raise PlotError("%s %s: %s; a Pareto front needs better = higher or lower; variables that have one: %s"
+                    % (flag, name, why, ", ".join(ranked) or "(none)"))
+
+
+def design_label(ds, dims, coords, i):
+    """'rod_diameter=0.4mm\npitch_radius=0.85mm' of design i (shown units), one axis a line."""
+    parts = []
+    for d in dims:
+        v = coords[d][i]
+        units = ds[d].attrs.get("units", "") if d in ds.coords else ""
+        parts.append("%s=%s" % (d, format_value(v, units) if np.issubdtype(type(v), np.number) else v))
+    return "\n".join(parts)
+
+
+def cmd_pareto(ds, args):
+    """Scatter of the designs of a summary file (vcmap summarize) in two figures of merit,
+    the non-dominated ones ringed, connected and labelled by their design values."""
+    xa, sx = ranked_var(ds, args.x, "--x")
+    ya, sy = ranked_var(ds, args.y, "--y")
+    if args.x == args.y:
+        raise PlotError("--x and --y are both '%s'" % args.x)
+    xa, ya = xr.broadcast(xa, ya)
+    sel = parse_sel(args.sel)
+    keep = [d for d in xa.dims if d not in sel]
+    xs, desc = select(ds, xa, sel, keep=keep)
+    ys, _ = select(ds, ya, sel, keep=keep)
+    dims = list(xs.dims)
+    cvals = None
+    if args.color:
+        c = ds[args.color] if args.color in ds.coords and args.color in dims else require_var(ds, args.color)
+        c, _ = select(ds, xr.broadcast(c, xa)[0], sel, keep=keep)
+        if set(c.dims) - set(dims):
+            raise PlotError("--color '%s' must be one value per design; it has dimensions %s"
+                            % (args.color, ", ".join(c.dims)))
+        cvals = shown(ds[args.color], c.transpose(*dims).values.ravel()).astype(float)
+    xv, yv = xs.transpose(*dims).values.ravel(), ys.transpose(*dims).values.ravel()
+    coords = {d: xr.broadcast(xs[d], xs)[0].transpose(*dims).values.ravel() for d in dims}
+    valid = np.flatnonzero(np.isfinite(xv) & np.isfinite(yv))
+    if len(valid) == 0:
+        raise PlotError("no design has finite %s and %s%s" % (args.x, args.y, " (" + desc + ")" if desc else ""))
+    front = valid[pareto_mask(sx * xv[valid], sy * yv[valid])]
+    X, Y = shown(ds[args.x], xv), shown(ds[args.y], yv)
+    front = front[np.argsort(X[front], kind="stable")]
+    fig, ax = plt.subplots(figsize=(7.2, 5.4))
+    if cvals is not None:
+        sc = ax.scatter(X[valid], Y[valid], c=cvals[valid], cmap=args.cmap, s=22, zorder=2,
+                        label="designs (%d)" % len(valid))
+        fig.colorbar(sc, ax=ax, label=label(ds[args.color], args.color))
+    else:
+        sc = ax.scatter(X[valid], Y[valid], color="0.55", s=22, zorder=2, label="designs (%d)" % len(valid))
+    sc.set_gid("designs")
+    ax.plot(X[front], Y[front], "-", color="C3", lw=1.2, zorder=3, gid="front_line")
+    ax.scatter(X[front], Y[front], s=80, facecolors="none", edgecolors="C3", linewidths=1.6, zorder=4,
+               label="non-dominated (%d)" % len(front)).set_gid("front")
+    print("non-dominated designs (%d of %d): %s %s, %s %s" % (len(front), len(valid), args.x,
+                                                              "max" if sx > 0 else "min", args.y,
+                                                              "max" if sy > 0 else "min"))
+    mid = 0.5 * (np.nanmin(X[valid]) + np.nanmax(X[valid]))
+    for k, i in enumerate(front):
+        text = design_label(ds, dims, coords, i)
+        if text:  # towards the middle in x; in y alternately beyond the front (empty) and inside
+            right, up = X[i] <= mid, (sy > 0) == (k % 2 == 0)
+            ax.annotate(text, (X[i], Y[i]), textcoords="offset points", xytext=(7 if right else -7, 5 if up else -5),
+                        ha="left" if right else "right", va="bottom" if up else "top", fontsize=6.5, zorder=3.5,
+                        bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.7))
+        print("  %s: %s = %s, %s = %s" % (text.replace("\n", ", ") or "(the one design)",
+                                          args.x, format_value(xv[i], ds[args.x].attrs.get("units", "")),
+                                          args.y, format_value(yv[i], ds[args.y].attrs.get("units", ""))))
+    ax.set_xlabel(label(ds[args.x], args.x))
+    ax.set_ylabel(label(ds[args.y], args.y))
+    ax.margins(0.12)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    n_bad = xv.size - len(valid)
+    ax.set_title(args.title or "Pareto front: %s %s, %s %s%s%s" % (
+        args.x, "higher" if sx > 0 else "lower", args.y, "higher" if sy > 0 else "lower",
+        " (" + desc + ")" if desc else "", "\n%d of %d designs without a value left out" % (n_bad, xv.size) if n_bad else ""),
+        fontsize=9)
     return fig
 
 
@@ -506,11 +629,17 @@ def build_parser():
     r.add_argument("--y", required=True, help="axis along y (e.g. target_y)")
     r.add_argument("--var", default="status", help="status variable with flag_meanings (default: status)")
     r.add_argument("--cc", default="cc_status", help="CC status whose reachable region is outlined ('' for none)")
+
+    f = sub.add_parser("pareto", parents=[common],
+                       help="Pareto front of the designs of a summary file (vcmap summarize) in two figures of merit")
+    f.add_argument("--x", required=True, help="figure of merit along x (a variable with better = higher | lower)")
+    f.add_argument("--y", required=True, help="figure of merit along y (e.g. min_stiffness_x)")
+    f.add_argument("--color", default=None, help="colour designs by a variable or a design axis")
     return p
 
 
 COMMANDS = {"list": cmd_list, "map": cmd_map, "shapes": cmd_shapes, "stiffness": cmd_stiffness,
-            "workspace": cmd_workspace, "reach": cmd_reach}
+            "workspace": cmd_workspace, "reach": cmd_reach, "pareto": cmd_pareto}
 
 
 def main(argv=None):
