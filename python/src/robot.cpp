@@ -61,6 +61,27 @@ YAML::Node to_node(const py::handle& h, const std::string& path, int depth) {
                    " cannot be written to YAML: expected a dict, list, number, string, bool or None");
 }
 
+py::dict segment_limits_dict(const SegmentLimits& l) {
+  auto opt = [](const std::optional<double>& v) { return v ? py::object(py::float_(*v)) : py::object(py::none()); };
+  py::dict d;
+  d["rod_strain"] = opt(l.rod_strain);
+  d["rod_force"] = opt(l.rod_force);
+  d["rod_displacement"] = opt(l.rod_displacement);
+  d["bend_angle"] = opt(l.bend_angle);
+  return d;
+}
+
+py::dict limits_dict(const PyRobot& r) {
+  const RobotLimits& l = r.robot->spec().limits;
+  py::dict d = segment_limits_dict(l.all);
+  d["feed"] = l.feed ? py::object(py::make_tuple((*l.feed)[0], (*l.feed)[1])) : py::object(py::none());
+  py::list segs;
+  for (int i = 0; i < r.robot->num_segments(); ++i) segs.append(segment_limits_dict(l.of(i)));
+  d["segments"] = segs;
+  d["any"] = l.any();
+  return d;
+}
+
 py::dict segment_dict(const Robot& robot, int i) {
   const SegmentSpec& s = robot.spec().segments[i];
   py::dict d;
@@ -200,6 +221,11 @@ messages (naming the key, e.g. "dict:4: key segments[0].length: ...") are identi
                              "Base rotation used when a solve gives none [rad].")
       .def_property_readonly("total_bending", [](const PyRobot& r) { return r.robot->total_bending(); },
                              "N_1 EI, bending stiffness of all rods together [N m^2].")
+      .def_property_readonly("limits", &limits_dict,
+                             "The operating limits of the robot config's `limits:` (README \"Limits\"), SI: "
+                             "rod_strain [1], rod_force [N], rod_displacement [m], bend_angle [rad] (None when "
+                             "not set), feed [min, max] [m] or None, and segments: per segment the limits in "
+                             "force there (robot-wide values with the segment's overrides); any: True if one is set.")
       .def_property_readonly("rods_balanced", [](const PyRobot& r) { return r.robot->rods_balanced(); })
       .def_property_readonly("warnings", [](const PyRobot& r) { return r.robot->warnings(); })
       .def("__repr__", [](const PyRobot& r) {

@@ -183,3 +183,16 @@ def test_batches_carry_the_single_solves_figures(paper, source_dir):
         assert ik["binding_limit"][i] == k.binding_limit
         np.testing.assert_array_equal(ik["manipulability"][i], k.manipulability)
     assert "rod_forces" not in vcmap.fk_batch(robot, theta=theta)  # only on request
+
+
+def test_robot_limits_property_in_si_with_segment_overrides(paper, source_dir):
+    text = robot_with_limits(source_dir, "rod_strain: 4%, rod_force: 30N, feed: [0mm, 80mm], bend_angle: 180deg")
+    text = text.replace("  - length: 25mm\n", "  - length: 25mm\n    limits: {rod_force: 20N}\n")
+    lim = vcmap.Robot.from_yaml_string(text).limits
+    assert lim["any"] and lim["rod_strain"] == pytest.approx(0.04) and lim["rod_force"] == 30.0
+    assert lim["rod_displacement"] is None and lim["feed"] == pytest.approx((0.0, 0.08))
+    assert lim["bend_angle"] == pytest.approx(math.pi)
+    assert [s["rod_force"] for s in lim["segments"]] == [30.0, 20.0]
+    assert [s["rod_strain"] for s in lim["segments"]] == pytest.approx([0.04, 0.04])
+    free = paper.limits
+    assert not free["any"] and free["feed"] is None and free["rod_force"] is None
