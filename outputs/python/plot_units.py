@@ -37,9 +37,16 @@ SUFFIXES = {
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
 
 
+def text(attr):
+    """An attribute as str (HDF5 fixed-length strings may read as bytes)."""
+    if isinstance(attr, bytes):
+        return attr.decode("utf-8", "replace")
+    return str(attr if attr is not None else "")
+
+
 def si_units(units):
     """The canonical spelling of a units attribute ('m3' -> 'm^3')."""
-    units = str(units or "").strip()
+    units = text(units).strip()
     return _ALIASES.get(units, units)
 
 

@@ -472,10 +472,10 @@ def ranked_var(ds, name, flag):
     """A variable of a summary file to rank designs by, and its sense (+1 higher is better,
     -1 lower): its `better` attribute must say which."""
     da = require_var(ds, name)
-    sense = str(da.attrs.get("better", "")).strip()
+    sense = plot_units.text(da.attrs.get("better", "")).strip()
     if sense in ("higher", "lower"):
         return da, 1.0 if sense == "higher" else -1.0
-    ranked = [v for v in ds.data_vars if str(ds[v].attrs.get("better", "")) in ("higher", "lower")]
+    ranked = [v for v in ds.data_vars if plot_units.text(ds[v].attrs.get("better", "")) in ("higher", "lower")]
     why = "better = none: a designer wants it neither higher nor lower" if sense == "none" else \
         "no 'better' attribute (not a vcmap summarize file?)" if not sense else "better = '%s'" % sense
     raise PlotError("%s %s: %s; a Pareto front needs better = higher or lower; variables that have one: %s"
