@@ -24,6 +24,7 @@ Runner register_validate(CLI::App& app);
 Runner register_info(CLI::App& app);
 Runner register_stiffness(CLI::App& app);
 Runner register_disks(CLI::App& app);
+Runner register_summarize(CLI::App& app);
 
 /// What `vcmap disks --map` hands to the `vcmap run` machinery (cmd_run.cpp).
 struct StudyRunRequest {

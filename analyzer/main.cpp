@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   runners.push_back(register_info(app));
   runners.push_back(register_stiffness(app));
   runners.push_back(register_disks(app));
+  runners.push_back(register_summarize(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
