@@ -16,10 +16,11 @@ class VoxelSet {
  public:
   explicit VoxelSet(std::size_t expected) {
     std::size_t n = 16;
-    while (n < 2 * expected + 16) n *= 2;
+    while (n < 2 * expected + 16) n *= 2;  // grows when more than half full
     slots_.assign(n, kEmpty);
   }
   bool insert(std::uint64_t key) {
+    if (2 * (size_ + 1) > slots_.size()) grow();  // load factor <= 1/2
     for (std::size_t i = slot(key);; i = (i + 1) & (slots_.size() - 1)) {
       if (slots_[i] == key) return false;
       if (slots_[i] == kEmpty) {
@@ -44,6 +45,13 @@ class VoxelSet {
 
  private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  void grow() {
+    std::vector<std::uint64_t> old(2 * slots_.size(), kEmpty);
+    old.swap(slots_);
+    size_ = 0;
+    for (std::uint64_t k : old)
+      if (k != kEmpty) insert(k);
+  }
   std::size_t slot(std::uint64_t key) const {
     std::uint64_t z = key + 0x9e3779b97f4a7c15ull;  // splitmix64 finaliser
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
