@@ -313,6 +313,34 @@ TEST(SummaryStudy, StiffnessStatisticsOverTheSet) {
   EXPECT_EQ(var(s, "min_stiffness_x").better, "higher");
 }
 
+// A rod-strain limit that binds: the workspace set is the feasible points, so the largest
+// strain over it stays within the limit, and the fraction counts exactly those points.
+TEST(SummaryStudy, BindingLimitBoundsTheSet) {
+  TempDir dir;
+  std::string yaml = revolution_study("  - {param: tip_force_y, values: [0, 0.1]}\n", 3, 9, 7, ", rod_loads: true");
+  yaml.replace(yaml.find("  end_effector_length"), 0, "  limits: {rod_strain: 0.5%}\n");
+  const fs::path out = run(dir, yaml, "lim.h5");
+  const StudySummary s = summarize_study(out);
+  const ArrayData feasible = read_variable(out, "feasible"), status = read_variable(out, "status");
+  const ArrayData strain = read_variable(out, "rod_max_strain");
+  const std::size_t per_design = 3 * 9 * 7, rods = 4;
+  for (std::size_t c = 0; c < 2; ++c) {
+    std::size_t n = 0;
+    double max_strain = 0;
+    for (std::size_t p = c * per_design; p < (c + 1) * per_design; ++p)
+      if (feasible.values[p] == 1 && status.values[p] == 0) {
+        ++n;
+        for (std::size_t r = 0; r < rods; ++r) max_strain = std::max(max_strain, strain.values[p * rods + r]);
+      }
+    EXPECT_LT(n, per_design) << "the limit binds";
+    EXPECT_GT(n, 0u);
+    EXPECT_EQ(var(s, "point_count").values[c], double(n));
+    EXPECT_DOUBLE_EQ(var(s, "feasible_fraction").values[c], double(n) / per_design);
+    EXPECT_EQ(var(s, "max_rod_strain").values[c], max_strain);
+    EXPECT_LE(var(s, "max_rod_strain").values[c], 0.005);
+  }
+}
+
 // The IK: reduced over the target axes; the volume is the reachable cells times the cell
 // volume, the error half the cells with a neighbour of the other kind (from the statuses).
 TEST(SummaryStudy, IkCellCountFromTheStatuses) {
