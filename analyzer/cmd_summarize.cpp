@@ -1,6 +1,7 @@
 // vcmap summarize: design figures of merit of a finished study (outputs/summary.hpp):
 // SUMMARY.h5, optionally a CSV table, JSON on stdout and the Pareto front of two variables.
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -67,19 +68,48 @@ nlohmann::json summary_json(const out::StudySummary& s, const std::vector<std::u
   return j;
 }
 
+std::string unit(const out::SummaryVariable& v) { return v.units.empty() || v.units == "1" ? "" : " " + v.units; }
+
 void print_front(const out::StudySummary& s, const std::vector<std::uint8_t>& front, const std::string& x,
                  const std::string& y) {
   const out::SummaryVariable *vx = s.find(x), *vy = s.find(y);
   std::cout << "Pareto front of " << x << " (" << vx->better << ") and " << y << " (" << vy->better << "):\n";
   for (std::size_t c = 0; c < front.size(); ++c)
     if (front[c])
-      std::cout << "  " << out::combination_label(s, c) << ": " << x << " = " << vx->values[c] << " " << vx->units
-                << ", " << y << " = " << vy->values[c] << " " << vy->units << "\n";
+      std::cout << "  " << out::combination_label(s, c) << ": " << x << " = " << vx->values[c] << unit(*vx) << ", "
+                << y << " = " << vy->values[c] << unit(*vy) << "\n";
+}
+
+/// Writes the CSV through `path.partial`, renamed when complete (a regular file), or
+/// straight into a non-regular target such as /dev/stdout.
+void write_csv(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const bool special = fs::exists(path, ec) && !fs::is_regular_file(path, ec);
+  const std::string tmp = special ? path : path + ".partial";
+  std::ofstream csv(tmp, std::ios::binary | std::ios::trunc);
+  csv << text;
+  csv.close();
+  if (!csv) {
+    if (!special) fs::remove(tmp, ec);
+    throw WriteFailure("--csv " + path + ": writing failed");
+  }
+  if (special) return;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw WriteFailure("--csv " + path + ": cannot rename " + tmp + " into place: " + ec.message());
+  }
 }
 
 int run_summarize(const SummarizeFlags& f) {
   check_output_file(f.output, "-o", f.input, "OUT.h5", f.force);
-  if (!f.csv.empty()) check_output_file(f.csv, "--csv", f.input, "OUT.h5", f.force);
+  if (!f.csv.empty()) {
+    check_output_file(f.csv, "--csv", f.input, "OUT.h5", f.force);
+    std::error_code ec;
+    if (f.csv == f.output || std::filesystem::equivalent(f.csv, f.output, ec))
+      throw InputError("--csv " + f.csv + ": is the same file as -o " + f.output + ": choose another file");
+  }
   std::pair<std::string, std::string> axes;
   if (!f.pareto.empty()) axes = parse_pareto(f.pareto);
   out::StudySummary s;
@@ -93,12 +123,7 @@ int run_summarize(const SummarizeFlags& f) {
   } catch (const out::H5Error& e) {
     throw InputError(f.input + ": " + e.what());
   }
-  if (!f.csv.empty()) {
-    std::ofstream csv(f.csv, std::ios::binary | std::ios::trunc);
-    csv << out::summary_csv(s, front);
-    csv.close();
-    if (!csv) throw WriteFailure("--csv " + f.csv + ": writing failed");
-  }
+  if (!f.csv.empty()) write_csv(f.csv, out::summary_csv(s, front));
   if (f.json) {
     std::cout << summary_json(s, front, f.pareto).dump(2) << "\n";
     return kExitOk;

@@ -85,6 +85,7 @@ TEST(CliSummarize, BadInputExitsTwoNamingIt) {
   expect_input_error(summarize(in + o + " --pareto workspace_volume,nope"), "'nope'");
   expect_input_error(summarize(in + o + " --pareto point_count,feasible_fraction"), "better=none");
   expect_input_error(summarize(in + o + " --pareto workspace_volume"), "--pareto");
+  expect_input_error(summarize(in + o + " --csv " + quote(sum.string())), "--csv");
   EXPECT_FALSE(fs::exists(sum)) << "nothing written on bad input";
   ASSERT_EQ(run_command(summarize(in + o)).exit_code, 0);
   const auto before = fs::last_write_time(sum);
