@@ -128,8 +128,10 @@ int run_summarize(const SummarizeFlags& f) {
     std::cout << summary_json(s, front, f.pareto).dump(2) << "\n";
     return kExitOk;
   }
-  std::cout << "summarized " << f.input << " (" << s.kind << ", reduced over " << s.reduced_axes.size()
-            << " axes) into " << s.combinations() << " design combinations: wrote " << f.output << "\n";
+  std::string reduced;
+  for (const auto& r : s.reduced_axes) reduced += (reduced.empty() ? "" : ", ") + r;
+  std::cout << "summarized " << f.input << " (" << s.kind << ", reduced over " << reduced << ") into "
+            << s.combinations() << " design combinations: wrote " << f.output << "\n";
   if (!s.volume_note.empty()) std::cout << "note: " << s.volume_note << "\n";
   if (!front.empty()) print_front(s, front, axes.first, axes.second);
   return kExitOk;

@@ -271,7 +271,8 @@ void Summarizer::reduce() {
   if (!solid) {
     const char* shape = spanning == 2 ? "a surface" : spanning == 1 ? "a curve" : "a point";
     out_->volume_note = std::string(ik_ ? "the target grid spans " : "the actuation grid spans ") +
-                        std::to_string(spanning) + (ik_ ? " position axes" : " axes") + " of more than one value: " +
+                        std::to_string(spanning) + (ik_ ? " position" : "") + (spanning == 1 ? " axis" : " axes") +
+                        " of more than one value: " +
                         "the workspace set is " + shape + ", of volume 0 (point_count counts its points)";
   }
   out_->volume_method =
