@@ -81,7 +81,7 @@ int validate(const std::string& path) {
   const std::size_t bytes = grid::expected_output_bytes(study, engine.layout());
   std::cout << study.point_count() << " points\n";
   std::cout << "expected output: " << bytes << " bytes uncompressed (" << bytes_text(bytes)
-            << "; deflate makes the file smaller)\n";
+            << "; the default, shuffle only, stores about this; --deflate 1 10-40 % less)\n";
   return kExitOk;
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "core/model/config.hpp"
 #include "grids/parameters.hpp"
@@ -64,6 +65,17 @@ double median(std::vector<double> v) {
 
 double min_of(const std::vector<double>& v) { return v.empty() ? kNaN : *std::min_element(v.begin(), v.end()); }
 double max_of(const std::vector<double>& v) { return v.empty() ? kNaN : *std::max_element(v.begin(), v.end()); }
+
+/// An angle axis sampled evenly over the full circle, e.g. a bending direction at 0, 30,
+/// ..., 330 deg: its last sample neighbours its first.
+bool full_circle(const Axis& a) {
+  const std::vector<double>& v = a.values;
+  if (a.units != "rad" || v.size() < 3) return false;
+  const double step = v[1] - v[0];
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (std::abs(v[i] - v[i - 1] - step) > 1e-9 * std::abs(step)) return false;
+  return std::abs(std::abs(step) * static_cast<double>(v.size()) - 2 * std::numbers::pi) < 1e-9;
+}
 
 /// Index arithmetic: a point's flat index -> (combination, actuation point).
 struct Layout {
@@ -226,9 +238,13 @@ void Summarizer::read_rows() {
 VolumeEstimate Summarizer::volume(const Combo& c) const {
   if (!ik_) {
     std::vector<std::size_t> shape;
+    std::vector<bool> periodic;
     for (std::size_t a = 0; a < layout_.sizes.size(); ++a)
-      if (layout_.reduced[a]) shape.push_back(layout_.sizes[a]);
-    return voxel_volume(c.tips, shape);
+      if (layout_.reduced[a]) {
+        shape.push_back(layout_.sizes[a]);
+        periodic.push_back(full_circle(s_.axes[a]));
+      }
+    return refined_voxel_volume(c.tips, shape, periodic);
   }
   // IK: the target position axes (x, y, z order); a position counts when any target
   // orientation sampled there is reachable and feasible.

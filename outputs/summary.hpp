@@ -27,6 +27,8 @@ struct VolumeEstimate {
   std::size_t occupied = 0;  ///< FK: occupied voxels; IK: reachable cells
   std::size_t interior = 0;  ///< FK: occupied voxels whose 26 neighbours are occupied
   std::size_t boundary = 0;  ///< FK: unoccupied neighbours of occupied voxels (shell); IK: boundary cells
+  int refinement = 1;        ///< FK: the grid refinement m of refined_voxel_volume
+  double interpolation_error = 0.0;  ///< FK: its eps [m]
 };
 
 /// Voxel-occupancy volume of the tip set of one design (docs/model.md §14.1).
@@ -41,6 +43,19 @@ struct VolumeEstimate {
 /// 3h; the estimate is the midpoint, the error the half-width. Axes of size 1 are ignored;
 /// callers handle fewer than 3 axes of size >= 2 (a surface: volume 0).
 VolumeEstimate voxel_volume(const std::vector<Eigen::Vector3d>& tips, const std::vector<std::size_t>& shape);
+
+/// The second-order refinement of voxel_volume (docs/model.md §14.1): the tip grid is
+/// refined m times along each axis of size >= 2 by multilinear interpolation inside every
+/// grid cell whose corners are in the set (a periodic axis, e.g. a bending direction
+/// sampled over the full circle, closes its last cell onto its first), with m the largest
+/// integer <= 8 that keeps the refined grid within `budget` points; then voxel_volume of
+/// the refined grid, whose voxel edge shrinks with it. The interpolant differs from the
+/// tip map by at most eps = sum_k D2_k / 8 (D2_k: the largest Chebyshev second difference
+/// of the tips along axis k, the interpolation error of a smooth map to second order); the
+/// error adds eps times the boundary area, estimated from the voxel band, (upper - lower)
+/// / (2h). m = 1 is voxel_volume.
+VolumeEstimate refined_voxel_volume(const std::vector<Eigen::Vector3d>& tips, const std::vector<std::size_t>& shape,
+                                    const std::vector<bool>& periodic, std::size_t budget = std::size_t{1} << 22);
 
 /// Cell-count volume of a reachable set on a 3-D target grid (docs/model.md §14.2):
 /// `inside` per point of the grid x (slowest) .. z (fastest) of the given coordinates;

@@ -156,6 +156,84 @@ VolumeEstimate voxel_volume(const std::vector<Eigen::Vector3d>& tips, const std:
 
 namespace {
 
+/// The grid refined m times along `axis` by linear interpolation (a periodic axis gets its
+/// closing cell). A point between two samples is NaN unless both are in the set; a
+/// sample itself is copied, so multilinear interpolation keeps every original point.
+void refine_axis(std::vector<Eigen::Vector3d>* tips, std::vector<std::size_t>* shape, std::size_t axis, int m,
+                 bool periodic) {
+  const std::size_t n = (*shape)[axis];
+  std::size_t inner = 1, outer = 1;
+  for (std::size_t a = axis + 1; a < shape->size(); ++a) inner *= (*shape)[a];
+  for (std::size_t a = 0; a < axis; ++a) outer *= (*shape)[a];
+  const std::size_t mm = static_cast<std::size_t>(m);
+  const std::size_t nr = periodic ? n * mm : (n - 1) * mm + 1;
+  const Eigen::Vector3d nan3 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  std::vector<Eigen::Vector3d> out(outer * nr * inner, nan3);
+  for (std::size_t o = 0; o < outer; ++o)
+    for (std::size_t j = 0; j < nr; ++j) {
+      const std::size_t i0 = j / mm, r = j % mm, i1 = (i0 + 1) % n;
+      const double t = static_cast<double>(r) / m;
+      for (std::size_t q = 0; q < inner; ++q) {
+        const Eigen::Vector3d& a = (*tips)[(o * n + i0) * inner + q];
+        Eigen::Vector3d& dst = out[(o * nr + j) * inner + q];
+        if (r == 0) dst = a;
+        else if (valid(a) && valid((*tips)[(o * n + i1) * inner + q]))
+          dst = (1 - t) * a + t * (*tips)[(o * n + i1) * inner + q];
+      }
+    }
+  tips->swap(out);
+  (*shape)[axis] = nr;
+}
+
+/// The largest Chebyshev second difference of the tips along `axis` (triples in the set).
+double second_difference(const std::vector<Eigen::Vector3d>& tips, const std::vector<std::size_t>& shape,
+                         std::size_t axis, bool periodic) {
+  const std::size_t n = shape[axis];
+  std::size_t inner = 1, outer = 1;
+  for (std::size_t a = axis + 1; a < shape.size(); ++a) inner *= shape[a];
+  for (std::size_t a = 0; a < axis; ++a) outer *= shape[a];
+  double d2 = 0.0;
+  for (std::size_t o = 0; o < outer; ++o)
+    for (std::size_t i = periodic ? 0 : 1; i < (periodic ? n : n - 1); ++i)
+      for (std::size_t q = 0; q < inner; ++q) {
+        const auto at = [&](std::size_t k) -> const Eigen::Vector3d& { return tips[(o * n + k % n) * inner + q]; };
+        const Eigen::Vector3d &a = at(i + n - 1), &b = at(i), &c = at(i + 1);
+        if (valid(a) && valid(b) && valid(c)) d2 = std::max(d2, (a - 2 * b + c).cwiseAbs().maxCoeff());
+      }
+  return d2;
+}
+
+}  // namespace
+
+VolumeEstimate refined_voxel_volume(const std::vector<Eigen::Vector3d>& tips, const std::vector<std::size_t>& shape,
+                                    const std::vector<bool>& periodic, std::size_t budget) {
+  std::size_t axes = 0;
+  for (std::size_t n : shape) axes += n >= 2;
+  int m = 1;
+  if (axes > 0 && !tips.empty()) {
+    const double room = static_cast<double>(budget) / static_cast<double>(tips.size());
+    m = static_cast<int>(std::floor(std::pow(room, 1.0 / static_cast<double>(axes)) + 1e-9));
+    m = std::clamp(m, 1, 8);
+  }
+  if (m == 1) return voxel_volume(tips, shape);
+  double eps = 0.0;
+  std::vector<Eigen::Vector3d> fine = tips;
+  std::vector<std::size_t> fine_shape = shape;
+  for (std::size_t a = 0; a < shape.size(); ++a) {
+    if (shape[a] < 2) continue;
+    const bool wrap = a < periodic.size() && periodic[a] && shape[a] >= 3;
+    if (shape[a] >= 3) eps += second_difference(tips, shape, a, wrap) / 8.0;
+    refine_axis(&fine, &fine_shape, a, m, wrap);
+  }
+  VolumeEstimate e = voxel_volume(fine, fine_shape);
+  e.refinement = m;
+  e.interpolation_error = eps;
+  if (e.voxel_size > 0) e.error += eps * e.error / e.voxel_size;  // eps x area, area ~ (upper - lower) / (2h)
+  return e;
+}
+
+namespace {
+
 /// Voronoi widths of the points of a sorted coordinate: half the distance to each
 /// neighbour, an end point's outer half mirrored from its inner one.
 std::vector<double> voronoi_widths(const std::vector<double>& c) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <complex>
 #include <numbers>
 #include <random>
@@ -267,8 +268,18 @@ TEST(SummaryStudy, FkVolumeMatchesClosedFormPerDesign) {
     const double v = var(s, "workspace_volume").values[c], err = var(s, "workspace_volume_error").values[c];
     EXPECT_LE(std::abs(v - exact), err) << "L_all " << g.L_all;
     // The FK and the closed-form tips give the same voxels up to the solver tolerance.
-    const VolumeEstimate cf = voxel_volume(closed_form_tips(g, kT, kL1, kL2, nl, nt, nd), {nl, nt, nd});
+    const std::vector<Eigen::Vector3d> tips = closed_form_tips(g, kT, kL1, kL2, nl, nt, nd);
+    const VolumeEstimate cf = refined_voxel_volume(tips, {nl, nt, nd}, {false, false, false});
     EXPECT_NEAR(v, cf.volume, 0.02 * cf.volume);
+    // The refinement: within its bound of the closed form, and closer than the plain
+    // voxels of the same samples, with a tighter bound.
+    const VolumeEstimate plain = voxel_volume(tips, {nl, nt, nd});
+    EXPECT_GT(cf.refinement, 1);
+    EXPECT_LE(std::abs(cf.volume - exact), cf.error);
+    EXPECT_LT(std::abs(cf.volume - exact), std::abs(plain.volume - exact)) << "L_all " << g.L_all;
+    EXPECT_LT(cf.error, plain.error);
+    std::printf("L_all %.1f: exact %.4g, plain %.4g +- %.3g, refined (m = %d) %.4g +- %.3g, eps %.3g m\n", g.L_all,
+                exact, plain.volume, plain.error, cf.refinement, cf.volume, cf.error, cf.interpolation_error);
     EXPECT_EQ(var(s, "point_count").values[c], double(nl * nt * nd));
     EXPECT_EQ(var(s, "feasible_fraction").values[c], 1.0);
   }
