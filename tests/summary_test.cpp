@@ -122,6 +122,38 @@ std::vector<Eigen::Vector3d> closed_form_tips(const Segment& g, double T, double
 
 constexpr double kT = 120 * kPi / 180, kL1 = 0.01, kL2 = 0.03;
 
+// The second-order refinement on the closed-form solid: within its bound at every
+// budget, a tighter bound than the plain voxels of the same samples, and a bending
+// direction sampled over the full circle without its end point (0, 10, ..., 350 deg)
+// closes its last cell: open, the 350-360 deg wedge would be missing.
+TEST(SummaryClosedForm, RefinedVoxelsBoundTheSolidAndCloseTheCircle) {
+  const Segment g;
+  const double exact = closed_form_volume(g, kT, kL1, kL2);
+  const std::size_t nl = 5, nt = 9, nd = 37;
+  const std::vector<Eigen::Vector3d> closed = closed_form_tips(g, kT, kL1, kL2, nl, nt, nd);  // 0..360 deg
+  const VolumeEstimate plain = voxel_volume(closed, {nl, nt, nd});
+  double prev_error = plain.error;
+  for (std::size_t budget : {std::size_t{1} << 16, std::size_t{1} << 19, std::size_t{1} << 22}) {
+    const VolumeEstimate r = refined_voxel_volume(closed, {nl, nt, nd}, {false, false, false}, budget);
+    EXPECT_GT(r.refinement, 1) << budget;
+    EXPECT_LE(std::abs(r.volume - exact), r.error) << budget;
+    EXPECT_LT(r.error, prev_error) << budget;  // each larger budget tightens the bound
+    EXPECT_GT(r.interpolation_error, 0.0);
+    prev_error = r.error;
+  }
+  // The same directions without 360 deg: as a periodic axis, the same estimate as the
+  // closed sampling; as an open one, a wedge short.
+  std::vector<Eigen::Vector3d> open;
+  for (std::size_t p = 0; p < closed.size(); ++p)
+    if (p % nd != nd - 1) open.push_back(closed[p]);
+  const VolumeEstimate wrap = refined_voxel_volume(open, {nl, nt, nd - 1}, {false, false, true});
+  const VolumeEstimate cut = refined_voxel_volume(open, {nl, nt, nd - 1}, {false, false, false});
+  const VolumeEstimate ref = refined_voxel_volume(closed, {nl, nt, nd}, {false, false, false});
+  EXPECT_LE(std::abs(wrap.volume - exact), wrap.error);
+  EXPECT_NEAR(wrap.volume, ref.volume, 0.02 * ref.volume);
+  EXPECT_LT(cut.volume, wrap.volume - 0.01 * exact);
+}
+
 TEST(SummaryClosedForm, QuadratureConverged) {
   const Segment g;
   const double v48 = closed_form_volume(g, kT, kL1, kL2, 48), v64 = closed_form_volume(g, kT, kL1, kL2, 64);
