@@ -21,6 +21,10 @@ struct Dual {
   Dual() : v(0.0) { for (int k = 0; k < N; ++k) d[k] = 0.0; }
   Dual(double value) : v(value) { for (int k = 0; k < N; ++k) d[k] = 0.0; }  // NOLINT: constants promote
 
+  /// Leaves value and lanes uninitialised: for the operators below, which set every one.
+  struct Uninit {};
+  explicit Dual(Uninit) {}  // NOLINT: members set by the caller
+
   /// A seeded input: value `value`, derivative 1 in direction `k`.
   static Dual variable(double value, int k) {
     Dual r(value);
@@ -45,18 +49,70 @@ struct Dual {
   }
 };
 
-template <int N> inline Dual<N> operator-(Dual<N> a) { a *= -1.0; return a; }
-template <int N> inline Dual<N> operator+(Dual<N> a, const Dual<N>& b) { return a += b; }
-template <int N> inline Dual<N> operator-(Dual<N> a, const Dual<N>& b) { return a -= b; }
-template <int N> inline Dual<N> operator*(Dual<N> a, const Dual<N>& b) { return a *= b; }
-template <int N> inline Dual<N> operator/(Dual<N> a, const Dual<N>& b) { return a /= b; }
-template <int N> inline Dual<N> operator+(Dual<N> a, double b) { a.v += b; return a; }
-template <int N> inline Dual<N> operator+(double b, Dual<N> a) { a.v += b; return a; }
-template <int N> inline Dual<N> operator-(Dual<N> a, double b) { a.v -= b; return a; }
-template <int N> inline Dual<N> operator-(double b, Dual<N> a) { a *= -1.0; a.v += b; return a; }
-template <int N> inline Dual<N> operator*(Dual<N> a, double b) { return a *= b; }
-template <int N> inline Dual<N> operator*(double b, Dual<N> a) { return a *= b; }
-template <int N> inline Dual<N> operator/(Dual<N> a, double b) { return a /= b; }
+// The binary operators build their result in a local (returned by NRVO) from const
+// references, one pass over the lanes and no zero fill: `Dual operator*(Dual a, const Dual&
+// b) { return a *= b; }` copied a in and the result out again (a parameter is not
+// NRVO-eligible), which cost more than the arithmetic (README, Performance). Each lane is
+// the same expression as in the compound operators above, so the results are bit for bit
+// those of `a op= b`.
+template <int N> inline Dual<N> operator-(const Dual<N>& a) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v * -1.0;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * -1.0;
+  return r;
+}
+template <int N> inline Dual<N> operator+(const Dual<N>& a, const Dual<N>& b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v + b.v;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] + b.d[k];
+  return r;
+}
+template <int N> inline Dual<N> operator-(const Dual<N>& a, const Dual<N>& b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v - b.v;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] - b.d[k];
+  return r;
+}
+template <int N> inline Dual<N> operator*(const Dual<N>& a, const Dual<N>& b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b.v + b.d[k] * a.v;
+  r.v = a.v * b.v;
+  return r;
+}
+template <int N> inline Dual<N> operator/(const Dual<N>& a, const Dual<N>& b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  const double inv = 1.0 / b.v;
+  for (int k = 0; k < N; ++k) r.d[k] = (a.d[k] - b.d[k] * (a.v * inv)) * inv;
+  r.v = a.v * inv;
+  return r;
+}
+template <int N> inline Dual<N> operator+(const Dual<N>& a, double b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v + b;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k];
+  return r;
+}
+template <int N> inline Dual<N> operator+(double b, const Dual<N>& a) { return a + b; }
+template <int N> inline Dual<N> operator-(const Dual<N>& a, double b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v - b;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k];
+  return r;
+}
+template <int N> inline Dual<N> operator-(double b, const Dual<N>& a) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v * -1.0 + b;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * -1.0;
+  return r;
+}
+template <int N> inline Dual<N> operator*(const Dual<N>& a, double b) {
+  Dual<N> r{typename Dual<N>::Uninit{}};
+  r.v = a.v * b;
+  for (int k = 0; k < N; ++k) r.d[k] = a.d[k] * b;
+  return r;
+}
+template <int N> inline Dual<N> operator*(double b, const Dual<N>& a) { return a * b; }
+template <int N> inline Dual<N> operator/(const Dual<N>& a, double b) { return a * (1.0 / b); }
 template <int N> inline bool operator<(const Dual<N>& a, const Dual<N>& b) { return a.v < b.v; }
 template <int N> inline bool operator>(const Dual<N>& a, const Dual<N>& b) { return a.v > b.v; }
 
