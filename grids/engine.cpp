@@ -33,6 +33,7 @@ namespace vcmap::grid {
 namespace {
 
 constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Manipulability, inverse condition and principal stiffnesses of point j from its
@@ -643,6 +644,8 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   FkGuess guess;
   bool have_guess = false;
   std::size_t prev_design = kNone;
+  detail::RowPredictor pred;
+  const std::vector<double>& row_values = axes[A - 1].values[0];
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
@@ -652,6 +655,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(SolveStatus::invalid_input)];
       have_guess = false;
+      pred.reset();
       mark_infeasible(C, out, j);
     };
 
@@ -671,6 +675,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       guess.solved_for.reset();
       guess.residual.resize(0);
     }
+    if (design != prev_design) pred.reset();
     prev_design = design;
 
     Conditions cond = study_.conditions;
@@ -693,6 +698,12 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     FkSolution sol;
     bool ok = false;
     if (have_guess) {
+      // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual
+      // is then unknown, in place of the previous point's.
+      if (pred.wanted() && j < row_values.size() && pred.predict(row_values[j], &guess.x)) {
+        guess.solved_for.reset();
+        guess.residual.resize(0);
+      }
       sol = attempt(rc, &guess, fk_outputs_);
       ok = sol.summary.ok();
     }
@@ -780,7 +791,12 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     }
     // The chain: the next point starts from this one, or cold after a failure.
     have_guess = ok && study_.cold.warm_start;
-    if (have_guess) guess = sol.as_guess();
+    if (have_guess) {
+      guess = sol.as_guess();
+      pred.push(j < row_values.size() ? row_values[j] : kNaN, sol.x, integrations);
+    } else {
+      pred.reset();
+    }
   }
 }
 

@@ -1,0 +1,131 @@
+// The predictor of warm-started FK rows (grids/engine_internal.hpp, issue 18 item 2): the
+// Lagrange extrapolation is exact for polynomials of its order on uneven spacing and
+// refuses degenerate input; predicted rows equal cold solves within the solver tolerance,
+// stay bit-identical across thread counts and backends, and need fewer integrations than
+// the tangent step alone.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "grids/engine.hpp"
+#include "grids/engine_internal.hpp"
+#include "grids/study.hpp"
+#include "grid_test_support.hpp"
+
+namespace vcmap::grid {
+namespace {
+
+using detail::RowPredictor;
+using testing::bitwise_equal;
+using testing::run_rows;
+
+/// A vector of polynomials of degree `deg` in p (different coefficients per entry).
+Eigen::VectorXd poly(double p, int deg) {
+  Eigen::VectorXd x(3);
+  for (int i = 0; i < 3; ++i) {
+    double v = 0;
+    for (int k = deg; k >= 0; --k) v = v * p + (1.0 + i + 0.5 * k) * (k % 2 ? -1 : 1);
+    x[i] = v;
+  }
+  return x;
+}
+
+TEST(RowPredictor, ExactForPolynomialsOfItsOrderOnUnevenSpacing) {
+  const double ps[] = {0.0, 0.1, 0.25, 0.3, 0.45, 0.6};
+  RowPredictor pr;
+  for (int k = 0; k < 6; ++k) pr.push(ps[k], poly(ps[k], RowPredictor::kOrder), 2);
+  Eigen::VectorXd x;
+  ASSERT_TRUE(pr.predict(0.7, &x));
+  const Eigen::VectorXd want = poly(0.7, RowPredictor::kOrder);
+  EXPECT_LT((x - want).cwiseAbs().maxCoeff(), 1e-11 * want.cwiseAbs().maxCoeff());
+  // A polynomial of one degree more is not reproduced (the test can fail).
+  RowPredictor hi;
+  for (int k = 0; k < 6; ++k) hi.push(ps[k], poly(ps[k], RowPredictor::kOrder + 1), 2);
+  ASSERT_TRUE(hi.predict(0.7, &x));
+  EXPECT_GT((x - poly(0.7, RowPredictor::kOrder + 1)).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(RowPredictor, UsesTheLowerOrderWhileTheChainIsShort) {
+  RowPredictor pr;
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(3, 42.0);
+  pr.push(0.0, poly(0.0, 2), 3);
+  pr.push(0.2, poly(0.2, 2), 3);
+  EXPECT_FALSE(pr.predict(0.4, &x));  // a secant only: below kMinOrder
+  EXPECT_EQ(x[0], 42.0);              // untouched
+  pr.push(0.5, poly(0.5, 2), 3);
+  ASSERT_TRUE(pr.predict(0.9, &x));   // quadratic through three points: exact
+  EXPECT_LT((x - poly(0.9, 2)).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(RowPredictor, RefusesEqualParametersAndForgetsOnReset) {
+  RowPredictor pr;
+  for (double p : {0.0, 0.1, 0.1}) pr.push(p, poly(p, 2), 2);
+  Eigen::VectorXd x(3);
+  EXPECT_FALSE(pr.predict(0.3, &x));
+  EXPECT_FALSE(pr.predict(std::nan(""), &x));
+  RowPredictor ok;
+  for (double p : {0.0, 0.1, 0.2}) ok.push(p, poly(p, 2), 2);
+  EXPECT_TRUE(ok.wanted());
+  EXPECT_TRUE(ok.predict(0.3, &x));
+  ok.reset();
+  EXPECT_FALSE(ok.wanted());
+  EXPECT_FALSE(ok.predict(0.3, &x));
+  // A point solved by the tangent step alone (one integration) turns the predictor off.
+  for (double p : {0.0, 0.1, 0.2}) ok.push(p, poly(p, 2), 1);
+  EXPECT_FALSE(ok.wanted());
+}
+
+/// Loaded theta1 rows (40 g tip weight, the default study's hardest rows), tip pose only.
+const char* kLoadedRows = R"(
+conditions:
+  feed: 20mm
+outputs: {tip_rotation: true, solver: true}
+axes:
+  - {param: tip_force, values: [40g], direction: [0, 1, 0]}
+  - zip:
+      - {param: delta1, values: [30deg, 200deg]}
+      - {param: delta2, values: [30deg, 200deg]}
+  - {param: theta2, values: [45deg]}
+  - {param: theta1, linspace: [0deg, 120deg, 41]}
+)";
+
+TEST(GridEnginePredictor, PredictedRowsEqualColdSolvesBitIdenticalAcrossThreads) {
+  const std::string text = kLoadedRows;
+  const Engine warm(load_study_yaml(text, "test.yaml"));
+  const Engine cold(load_study_yaml(text + "solver: {warm_start: false}\n", "test.yaml"));
+  const auto a = run_rows(warm, Backend::tbb, 1);
+  const auto b = run_rows(cold, Backend::tbb, 2);
+  ASSERT_EQ(a.size(), 2u);
+  const int tip = warm.layout().index("tip_position");
+  const int rot = warm.layout().index("tip_rotation");
+  const int status = warm.layout().index("status");
+  const int integ = warm.layout().index("integrations");
+  long warm_points = 0, warm_integ = 0;
+  for (const auto& [row, r] : a) {
+    const RowResult& c = b.at(row);
+    for (std::size_t j = 0; j < r.columns[status].u8.size(); ++j) {
+      ASSERT_EQ(r.columns[status].u8[j], 0) << "row " << row << " point " << j;
+      ASSERT_EQ(c.columns[status].u8[j], 0);
+      if (j > 0) ++warm_points, warm_integ += r.columns[integ].i32[j];
+    }
+    // Both converged to max |r|/scale <= 1e-8: tips within a few nm, frames within 1e-7.
+    for (std::size_t k = 0; k < r.columns[tip].f64.size(); ++k) {
+      EXPECT_NEAR(r.columns[tip].f64[k], c.columns[tip].f64[k], 1e-9) << "row " << row;
+    }
+    for (std::size_t k = 0; k < r.columns[rot].f64.size(); ++k) {
+      EXPECT_NEAR(r.columns[rot].f64[k], c.columns[rot].f64[k], 1e-7) << "row " << row;
+    }
+  }
+  // The tangent step alone took 7.1 integrations per warm point on these rows (measured
+  // before the predictor), the predicted start 3.9 (counts, not times: deterministic).
+  const double mean = static_cast<double>(warm_integ) / static_cast<double>(warm_points);
+  EXPECT_LT(mean, 5.0) << "mean integrations per warm point " << mean;
+  for (const auto& [backend, threads] : {std::pair{Backend::tbb, 2}, std::pair{Backend::openmp, 2}}) {
+    const auto other = run_rows(warm, backend, threads);
+    for (const auto& [row, r] : a) EXPECT_TRUE(bitwise_equal(r, other.at(row))) << "row " << row;
+  }
+}
+
+}  // namespace
+}  // namespace vcmap::grid
