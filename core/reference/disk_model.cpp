@@ -283,6 +283,129 @@ void shifted_trace(const TraceT<Dual<K>>& D, int k, double h, RodTrace* T) {
     for (int j = 0; j < 3; ++j) T->R_end(i, j) = D.R_end(i, j).v + h * D.R_end(i, j).d[k];
 }
 
+// ---- Rod sensitivities by transfer matrices -------------------------------------------
+// A rod's trace depends on its unknowns only through the state at each span start and the
+// span lengths: span k is a function of its start state (p, q, n, m: 13 values) and its
+// length sigma_k - sigma_{k-1}. One forward-mode AD pass per span with those 14 directions
+// gives the span's transfer matrix; chaining them (with the jumps n -= f_k, m -= l_k at the
+// crossings) gives the derivative of every crossing and of the end with respect to all
+// 6 + 7 end_disk unknowns of the rod in ONE integration of the rod, where seeding the
+// unknowns directly takes one integration per 8 of them (9 for a 10-disk rod). The result
+// is the same derivative (chain rule) up to round-off (tests/disk_model_test.cpp
+// SensitivityJacobianEqualsDirectAD).
+constexpr int kRodState = 13;
+using SpanDual = Dual<kRodState + 1>;
+
+/// Rows of RodSensitivity::D: per passed disk k, p_k (6k..6k+2) and t_k (6k+3..6k+5); then
+/// p_end, n_end, m_end (e..e+8, e = 6 end_disk) and R_end column-major (e+9..e+17).
+int sens_rows(const DiskRod& rod) { return 6 * rod.end_disk + 18; }
+
+/// d(trace of rod r)/d(its unknowns xr, SI), sens_rows(rod) x (6 + 7 end_disk).
+void rod_sensitivity(const DiskProblem& P, const Layout& lay, int r, const double* xr,
+                     Eigen::MatrixXd* D) {
+  const DiskRod& rod = P.rods[r];
+  const int ne = rod.end_disk, cnt = 6 + 7 * ne;
+  using StateJ = Eigen::Matrix<double, kRodState, Eigen::Dynamic>;
+  const M3 R0 = rot_z_angle_axis(P.base_rotation);
+  D->setZero(sens_rows(rod), cnt);
+  Eigen::Matrix<double, kRodState, 1> s;  // state values at the span start: p, q, n, m
+  s.segment<3>(0) = R0 * rod.r;
+  s.segment<4>(3) = quat_from_rotation(R0);
+  s.segment<3>(7) = V3(xr[0], xr[1], xr[2]);
+  s.segment<3>(10) = V3(xr[3], xr[4], xr[5]);
+  StateJ G = StateJ::Zero(kRodState, cnt);  // d(state at the span start)/d xr
+  G.block<3, 3>(7, 0).setIdentity();
+  G.block<3, 3>(10, 3).setIdentity();
+  // ell = L_all - c / (1 + eps), eps = e3(R0) . n0 / EA (as trace_rod_t)
+  const double eps = R0.col(2).dot(s.segment<3>(7)) / rod.EA;
+  const double c = rod.total_length - lay.free_len[r] - rod.displacement;
+  const double ell = rod.total_length - c / (1.0 + eps);
+  Eigen::Matrix<double, kRodState + 1, Eigen::Dynamic> GS(kRodState + 1, cnt);  // [G; d len]
+  Eigen::RowVectorXd dsig = Eigen::RowVectorXd::Zero(cnt), dprev = dsig;
+  Eigen::Matrix<double, kRodState, kRodState + 1> Dy;  // d(state at the span end)/d(span dirs)
+  double prev = 0;
+  for (int k = 0; k <= ne; ++k) {
+    const double sig = k < ne ? xr[6 + 7 * k] : ell;
+    dsig.setZero();
+    if (k < ne) dsig(6 + 7 * k) = 1.0;
+    else dsig.head<3>() = (c / ((1.0 + eps) * (1.0 + eps)) / rod.EA) * R0.col(2).transpose();
+    GS.topRows<kRodState>() = G;
+    GS.row(kRodState) = dsig - dprev;
+    RodState<SpanDual> y;
+    for (int a = 0; a < 3; ++a) {
+      y.p(a) = SpanDual::variable(s(a), a);
+      y.n(a) = SpanDual::variable(s(7 + a), 7 + a);
+      y.m(a) = SpanDual::variable(s(10 + a), 10 + a);
+    }
+    for (int a = 0; a < 4; ++a) y.q(a) = SpanDual::variable(s(3 + a), 3 + a);
+    y.R = quat_to_rotation(y.q);
+    const int steps = lay.spans[r][k];
+    rk4_span<SpanDual>(rod, SpanDual::variable(sig - prev, kRodState) / double(steps), steps, &y,
+                       nullptr, nullptr);
+    const auto put = [&](Eigen::Matrix<double, kRodState, kRodState + 1>* M, int row,
+                         const SpanDual& v) {
+      for (int j = 0; j <= kRodState; ++j) (*M)(row, j) = v.d[j];
+    };
+    for (int a = 0; a < 3; ++a) {
+      put(&Dy, a, y.p(a));
+      put(&Dy, 7 + a, y.n(a));
+      put(&Dy, 10 + a, y.m(a));
+      s(a) = y.p(a).v;
+      s(7 + a) = y.n(a).v;
+      s(10 + a) = y.m(a).v;
+    }
+    for (int a = 0; a < 4; ++a) {
+      put(&Dy, 3 + a, y.q(a));
+      s(3 + a) = y.q(a).v;
+    }
+    G.noalias() = Dy * GS;
+    Eigen::Matrix<double, kRodState, kRodState + 1> Dr;  // rotation entries (first 9 rows)
+    const int nr = k < ne ? 3 : 9;  // t = R e3 at a crossing, all of R at the end
+    for (int e = 0; e < nr; ++e) {
+      const int i = k < ne ? e : e % 3, j = k < ne ? 2 : e / 3;
+      put(&Dr, e, y.R(i, j));
+    }
+    if (k < ne) {
+      D->middleRows(6 * k, 3) = G.topRows<3>();
+      D->middleRows(6 * k + 3, 3).noalias() = Dr.topRows<3>() * GS;
+      const double* b = xr + 6 + 7 * k;
+      for (int a = 0; a < 3; ++a) {  // n+ = n- - f, m+ = m- - l
+        s(7 + a) -= b[1 + a];
+        s(10 + a) -= b[4 + a];
+        G(7 + a, 6 + 7 * k + 1 + a) -= 1.0;
+        G(10 + a, 6 + 7 * k + 4 + a) -= 1.0;
+      }
+    } else {
+      const int e = 6 * ne;
+      D->middleRows(e, 3) = G.topRows<3>();
+      D->middleRows(e + 3, 6) = G.bottomRows<6>();
+      D->middleRows(e + 9, 9).noalias() = Dr.topRows<9>() * GS;
+    }
+    prev = sig;
+    dprev = dsig;
+  }
+}
+
+/// Trace T shifted by h times column j of its sensitivity D (for the linearised assembly).
+void shifted_trace(const RodTrace& T, const Eigen::MatrixXd& D, int j, double h, RodTrace* S) {
+  const int ne = static_cast<int>(T.p.size()), e = 6 * ne;
+  S->p.resize(ne);
+  S->t.resize(ne);
+  for (int k = 0; k < ne; ++k) {
+    for (int a = 0; a < 3; ++a) {
+      S->p[k](a) = T.p[k](a) + h * D(6 * k + a, j);
+      S->t[k](a) = T.t[k](a) + h * D(6 * k + 3 + a, j);
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    S->p_end(a) = T.p_end(a) + h * D(e + a, j);
+    S->n_end(a) = T.n_end(a) + h * D(e + 3 + a, j);
+    S->m_end(a) = T.m_end(a) + h * D(e + 6 + a, j);
+  }
+  for (int i = 0; i < 3; ++i)
+    for (int jj = 0; jj < 3; ++jj) S->R_end(i, jj) = T.R_end(i, jj) + h * D(e + 9 + i + 3 * jj, j);
+}
+
 struct Frames {
   std::vector<M3> Rref;  // reference rotation of each disk (the initial guess)
 };
@@ -451,6 +574,37 @@ struct Newton {
   // (unknown, trace) (p_end x n_end, (p - p_d) x f). Disk and link columns need no
   // integration: central differences of the assembly with step fd_step.
   void jacobian(const Eigen::VectorXd& x, const std::vector<RodTrace>& T, Eigen::MatrixXd* J) {
+    constexpr double h = 1e-4;  // any h is exact for a quadratic; this one limits roundoff
+    J->resize(lay.n, lay.n);
+    std::vector<RodTrace> Tp = T, Tm = T;
+    Eigen::VectorXd xp = x, xm = x, rp, rm;
+    Eigen::MatrixXd D;
+    for (std::size_t rr = 0; rr < P.rods.size(); ++rr) {
+      const int o = lay.rod_off[rr];
+      const int cnt = 6 + 7 * P.rods[rr].end_disk;
+      rod_sensitivity(P, lay, static_cast<int>(rr), x.data() + o, &D);
+      ++integrations;
+      for (int j = 0; j < cnt; ++j) {
+        const int i = o + j;
+        shifted_trace(T[rr], D, j, h * xs(i), &Tp[rr]);
+        shifted_trace(T[rr], D, j, -h * xs(i), &Tm[rr]);
+        xp(i) = x(i) + h * xs(i);
+        xm(i) = x(i) - h * xs(i);
+        assemble(P, lay, F, xp, Tp, &rp);
+        assemble(P, lay, F, xm, Tm, &rm);
+        J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * h);
+        xp(i) = xm(i) = x(i);
+      }
+      Tp[rr] = Tm[rr] = T[rr];
+    }
+    disk_link_columns(x, T, J);
+    ++jacobians;
+  }
+
+  /// The same Jacobian with the rod columns by seeding the rod unknowns directly, 8 per
+  /// integration (the solver's method before the transfer matrices): the reference of
+  /// tests/disk_model_test.cpp.
+  void jacobian_direct(const Eigen::VectorXd& x, const std::vector<RodTrace>& T, Eigen::MatrixXd* J) {
     constexpr int kDirs = 8;
     using D = Dual<kDirs>;
     constexpr double h = 1e-4;  // any h is exact for a quadratic; this one limits roundoff
@@ -483,6 +637,13 @@ struct Newton {
       }
       Tp[rr] = Tm[rr] = T[rr];
     }
+    disk_link_columns(x, T, J);
+  }
+
+  /// Disk and link columns: no integration, central differences of the assembly.
+  void disk_link_columns(const Eigen::VectorXd& x, const std::vector<RodTrace>& T,
+                         Eigen::MatrixXd* J) {
+    Eigen::VectorXd xp = x, xm = x, rp, rm;
     for (int i = lay.disk_off; i < lay.n; ++i) {
       const double hd = opt.fd_step * std::max(1.0, std::abs(x(i) / xs(i)));
       xp(i) = x(i) + hd * xs(i);
@@ -492,9 +653,58 @@ struct Newton {
       J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * hd);
       xp(i) = xm(i) = x(i);
     }
-    ++jacobians;
   }
 
+};
+
+/// LU of the disk-model Jacobian by its block structure. A rod's residuals depend only on
+/// its own unknowns and the disk poses, so with the rod unknowns first
+///   J = [A B; C E],  A = diag(A_r) (one block per rod, 6 + 7 end_disk square),
+/// and J z = b is solved by the Schur complement S = E - sum_r C_r A_r^-1 B_r over the
+/// disk and link unknowns (6 D + D - 1): partial-pivot LUs of the rod blocks and of S cost
+/// about a fifth of the dense LU of J at 4 rods and 10 disks. Pivoting stays within the
+/// blocks; the rod blocks are the single-rod problems with the disks held fixed, which are
+/// well posed (tests/disk_model_test.cpp BlockSolveEqualsDenseSolve). Deterministic: a
+/// fixed sequence of dense operations.
+struct DiskBlockLU {
+  std::vector<int> off, cnt;  // rod blocks
+  int m0 = 0, m = 0;          // start and size of the disk and link block
+  std::vector<Eigen::PartialPivLU<Eigen::MatrixXd>> A;
+  std::vector<Eigen::MatrixXd> AiB, C;  // A_r^-1 B_r, C_r
+  Eigen::PartialPivLU<Eigen::MatrixXd> S;
+
+  void compute(const Layout& lay, const std::vector<DiskRod>& rods, const Eigen::MatrixXd& J) {
+    const std::size_t nr = rods.size();
+    m0 = lay.disk_off;
+    m = lay.n - m0;
+    off = lay.rod_off;
+    cnt.resize(nr);
+    A.resize(nr);
+    AiB.resize(nr);
+    C.resize(nr);
+    Eigen::MatrixXd Sm = J.bottomRightCorner(m, m);
+    for (std::size_t r = 0; r < nr; ++r) {
+      cnt[r] = 6 + 7 * rods[r].end_disk;
+      A[r].compute(J.block(off[r], off[r], cnt[r], cnt[r]));
+      AiB[r] = A[r].solve(J.block(off[r], m0, cnt[r], m));
+      C[r] = J.block(m0, off[r], m, cnt[r]);
+      Sm.noalias() -= C[r] * AiB[r];
+    }
+    S.compute(Sm);
+  }
+
+  Eigen::VectorXd solve(const Eigen::VectorXd& b) const {
+    Eigen::VectorXd z(b.size());
+    Eigen::VectorXd rhs = b.tail(m);
+    for (std::size_t r = 0; r < A.size(); ++r) {
+      z.segment(off[r], cnt[r]) = A[r].solve(b.segment(off[r], cnt[r]));
+      rhs.noalias() -= C[r] * z.segment(off[r], cnt[r]);
+    }
+    z.tail(m) = S.solve(rhs);
+    for (std::size_t r = 0; r < A.size(); ++r)
+      z.segment(off[r], cnt[r]).noalias() -= AiB[r] * z.tail(m);
+    return z;
+  }
 };
 
 /// One disk-model solve for numerics::damped_newton with Deuflhard's natural monotonicity
@@ -512,7 +722,7 @@ struct DiskNewtonProblem {
   double current = INFINITY;    ///< that of the current point
   double first = -1;            ///< that of the start point
   Eigen::MatrixXd J;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  DiskBlockLU lu;
   double ndz = 0;  ///< |dz| of the last step
 
   bool residual(const Eigen::VectorXd& x, Eigen::VectorXd* r) {
@@ -530,7 +740,7 @@ struct DiskNewtonProblem {
     return true;
   }
   bool step(const Eigen::VectorXd& r, Eigen::VectorXd* dx) {
-    lu.compute(J);
+    lu.compute(nw.lay, nw.P.rods, J);
     const Eigen::VectorXd dz = lu.solve(-r);
     if (!dz.allFinite()) return false;
     ndz = dz.norm();
