@@ -752,7 +752,8 @@ struct DiskNewtonProblem {
 
 /// Damped Newton from x (at most max_iterations steps). Returns the final max |r|/scale (inf
 /// if non-finite or the Jacobian singular); *initial that at x.
-double solve_newton(Newton& nw, Eigen::VectorXd* x, double* initial, int max_iterations) {
+double solve_newton(Newton& nw, Eigen::VectorXd* x, double* initial, int max_iterations,
+                    DiskBlockLU* last_lu = nullptr) {
   numerics::NewtonSettings ns;
   ns.max_iterations = max_iterations;
   ns.damping = numerics::NewtonSettings::Damping::deuflhard;
@@ -762,6 +763,7 @@ double solve_newton(Newton& nw, Eigen::VectorXd* x, double* initial, int max_ite
   const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, x, &st);
   nw.iterations += st.iterations;
   *initial = prob.first;
+  if (last_lu) *last_lu = st.linearizations > 0 ? std::move(prob.lu) : DiskBlockLU{};
   if (end == numerics::NewtonEnd::singular || end == numerics::NewtonEnd::failed_evaluation) {
     return INFINITY;
   }
@@ -1044,6 +1046,19 @@ std::vector<Pose> vcm_disk_poses(const DiskProblem& problem, const FkSolution& v
   return vdisks;
 }
 
+/// The scaled residual r ./ rs at x (frames F).
+Eigen::VectorXd scaled_residual(const DiskProblem& problem, const Layout& lay, const Frames& F,
+                                const Eigen::VectorXd& x) {
+  Eigen::VectorXd xs, rs;
+  make_scales(problem, lay, &xs, &rs);
+  std::vector<RodTrace> T(problem.rods.size());
+  for (std::size_t r = 0; r < problem.rods.size(); ++r)
+    trace_rod(problem, lay, static_cast<int>(r), x, false, &T[r]);
+  Eigen::VectorXd res;
+  assemble(problem, lay, F, x, T, &res);
+  return res.cwiseQuotient(rs);
+}
+
 /// The Newton runs and continuation ramps of one solve_disk_problem, with their totals.
 struct DiskRuns {
   const DiskProblem& problem;
@@ -1056,11 +1071,12 @@ struct DiskRuns {
   /// Newton on Q from *xv (frames Fr); *iters its iterations; returns its final residual.
   /// Every ramp state meets options.tolerance: looser intermediate states (1e-4) made the
   /// secant predictor worse and doubled the rejected steps at 60-90 deg.
-  double run(const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it, int* iters) {
+  double run(const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it, int* iters,
+             DiskBlockLU* last_lu = nullptr) {
     Newton nw{Q, lay, Fr, options, {}, {}};
     make_scales(Q, lay, &nw.xs, &nw.rs);
     double init;
-    const double res = solve_newton(nw, xv, &init, max_it);
+    const double res = solve_newton(nw, xv, &init, max_it, last_lu);
     if (initial < 0) initial = init;
     iterations += nw.iterations;
     integrations += nw.integrations;
@@ -1069,21 +1085,68 @@ struct DiskRuns {
     return res;
   }
 
+  /// Predictor of the solution at tn from the solution xc at t (tangent dxdt, may be null)
+  /// and xp at tp < t: the quadratic through xc and xp with slope dxdt at t (O(dt^3)); the
+  /// tangent line at the ramp's start; the secant line without a tangent.
+  static Eigen::VectorXd predict(const Eigen::VectorXd& xc, const Eigen::VectorXd& xp,
+                                 const Eigen::VectorXd* dxdt, double t, double tp, double tn) {
+    const double d = tn - t;
+    if (!dxdt) return t > 0 ? Eigen::VectorXd(xc + (xc - xp) * (d / (t - tp))) : xc;
+    if (t <= 0) return xc + d * *dxdt;
+    const double e = tp - t;  // < 0
+    return xc + d * *dxdt + (d * d / (e * e)) * (xp - xc - e * *dxdt);
+  }
+
+  /// Tangent of the solution path at t: dx/dt = -J^-1 dr/dt at the solution x of
+  /// blend(A, problem, t), J factorised in *lu (the Newton run's last Jacobian, one step
+  /// before x) or, if null, evaluated at x; dr/dt by a central difference in t (the loads
+  /// enter linearly, the rod displacements through the rod lengths). False if not finite.
+  bool tangent(const DiskProblem* A, double t, const Frames& Fr, const Eigen::VectorXd& x,
+               const DiskBlockLU* lu, Eigen::VectorXd* dxdt) {
+    constexpr double kDt = 1e-4;
+    Newton nw{problem, lay, Fr, options, {}, {}};
+    make_scales(problem, lay, &nw.xs, &nw.rs);
+    DiskBlockLU own;
+    if (!lu) {
+      const DiskProblem Q = blend_problem(A, problem, t);
+      Newton nq{Q, lay, Fr, options, nw.xs, nw.rs};
+      std::vector<RodTrace> T;
+      Eigen::VectorXd r;
+      if (!std::isfinite(nq.eval(x, &T, &r))) return false;
+      Eigen::MatrixXd J;
+      nq.jacobian(x, T, &J);
+      integrations += nq.integrations;
+      ++jacobians;
+      own.compute(lay, problem.rods, J);
+      lu = &own;
+    }
+    const Eigen::VectorXd drdt = (scaled_residual(blend_problem(A, problem, t + kDt), lay, Fr, x) -
+                                  scaled_residual(blend_problem(A, problem, t - kDt), lay, Fr, x)) /
+                                 (2 * kDt);
+    integrations += 2;
+    *dxdt = -lu->solve(drdt).cwiseProduct(nw.xs);
+    return dxdt->allFinite();
+  }
+
   /// Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
   /// unloaded) to `problem` (t = 1): every step starts from the secant predictor of the last
   /// two solutions; the step halves when Newton fails and doubles after a quick
   /// convergence. Returns the t reached; xc holds the solution there.
   double ramp(const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt) {
     constexpr int kStepIterations = 10;
-    Eigen::VectorXd xprev = *xc, xg;
+    Eigen::VectorXd xprev = *xc, xg, dxdt;
     double t = 0, tprev = 0;
+    DiskBlockLU lu;
+    bool tan = tangent(A, 0.0, Fc, *xc, nullptr, &dxdt);
     for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
       const double tn = std::min(1.0, t + dt);
-      xg = t > 0 ? Eigen::VectorXd(*xc + (*xc - xprev) * ((tn - t) / (t - tprev))) : *xc;
+      xg = predict(*xc, xprev, tan ? &dxdt : nullptr, t, tprev, tn);
       int it = 0;
-      const double res = run(blend_problem(A, problem, tn), Fc, &xg,
-                             std::min(options.max_iterations, kStepIterations), &it);
+      const DiskProblem Q = blend_problem(A, problem, tn);
+      const double res = run(Q, Fc, &xg, std::min(options.max_iterations, kStepIterations), &it,
+                             &lu);
       if (res <= options.tolerance) {
+        tan = tangent(A, tn, Fc, xg, lu.A.empty() ? nullptr : &lu, &dxdt);
         xprev.swap(*xc);
         xc->swap(xg);
         tprev = t;
@@ -1185,19 +1248,6 @@ void summarize(const DiskRuns& runs, const DiskOutcome& o, int unknowns, SolveSu
     msg << "diverged: non-finite residual";
   }
   sum->message = msg.str();
-}
-
-/// The scaled residual r ./ rs at x (frames F).
-Eigen::VectorXd scaled_residual(const DiskProblem& problem, const Layout& lay, const Frames& F,
-                                const Eigen::VectorXd& x) {
-  Eigen::VectorXd xs, rs;
-  make_scales(problem, lay, &xs, &rs);
-  std::vector<RodTrace> T(problem.rods.size());
-  for (std::size_t r = 0; r < problem.rods.size(); ++r)
-    trace_rod(problem, lay, static_cast<int>(r), x, false, &T[r]);
-  Eigen::VectorXd res;
-  assemble(problem, lay, F, x, T, &res);
-  return res.cwiseQuotient(rs);
 }
 
 }  // namespace
