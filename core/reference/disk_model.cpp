@@ -1183,18 +1183,18 @@ void solve_from_warm(DiskRuns& runs, const DiskWarmStart& warm, Eigen::VectorXd*
     Fw.Rref[d] = warm.solution->disks[d].R;
     xw.segment<3>(runs.lay.disk_off + 6 * d + 3).setZero();
   }
+  // The continuation from the warm problem starts with the whole way (dt = 1): Newton from
+  // the tangent predictor x_w + dx/dt, which at 10 deg steps converges where Newton from
+  // x_w itself failed from 40 deg on; "warm" if that first step converged.
   Eigen::VectorXd xv = xw;
-  int it = 0;
-  runs.nr = runs.run(problem, Fw, &xv, std::min(runs.options.max_iterations, 8), &it);
-  DiskSolution::Start start = DiskSolution::Start::warm;
-  if (!(runs.nr <= runs.options.tolerance)) {
-    xv = xw;
-    if (runs.ramp(warm.problem, Fw, &xv, 0.5) < 1) {
-      out->t_reached = 0;  // fall back to the cold paths
-      return;
-    }
-    start = DiskSolution::Start::warm_continuation;
+  const int steps0 = runs.steps_used, rejected0 = runs.rejected;
+  if (runs.ramp(warm.problem, Fw, &xv, 1.0) < 1) {
+    out->t_reached = 0;  // fall back to the cold paths
+    return;
   }
+  const bool one = runs.steps_used == steps0 + 1 && runs.rejected == rejected0;
+  const DiskSolution::Start start =
+      one ? DiskSolution::Start::warm : DiskSolution::Start::warm_continuation;
   *x = xv;
   *F = Fw;
   out->done = true;
