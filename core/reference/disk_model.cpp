@@ -1303,6 +1303,47 @@ DiskSolution solve_disk_problem(const DiskProblem& problem, const DiskOptions& o
   return S;
 }
 
+bool detail::disk_linearization(const DiskProblem& problem, const DiskOptions& options,
+                                const DiskSolution& at, double perturb, double fd_step,
+                                DiskLinearization* out) {
+  std::string err;
+  if (!options.IsValid(&err) || !validate_problem(problem, &err)) return false;
+  const Layout lay = make_layout(problem, options);
+  if (at.x.size() != lay.n || static_cast<int>(at.disks.size()) != problem.num_disks()) return false;
+  Frames F;
+  Eigen::VectorXd x = at.x;
+  for (int d = 0; d < problem.num_disks(); ++d) {
+    F.Rref.push_back(at.disks[d].R);
+    x.segment<3>(lay.disk_off + 6 * d + 3).setZero();
+  }
+  Newton nw{problem, lay, F, options, {}, {}};
+  make_scales(problem, lay, &nw.xs, &nw.rs);
+  for (int i = 0; i < lay.n; ++i) x(i) += perturb * std::sin(i + 1.0) * nw.xs(i);
+  std::vector<RodTrace> T;
+  Eigen::VectorXd r;
+  if (!std::isfinite(nw.eval(x, &T, &r))) return false;
+  nw.jacobian(x, T, &out->solver);
+  nw.jacobian_direct(x, T, &out->direct);
+  out->central.resize(lay.n, lay.n);
+  Eigen::VectorXd xp = x, xm = x, rp, rm;
+  for (int i = 0; i < lay.n; ++i) {
+    xp(i) = x(i) + fd_step * nw.xs(i);
+    xm(i) = x(i) - fd_step * nw.xs(i);
+    nw.eval(xp, &T, &rp);
+    nw.eval(xm, &T, &rm);
+    out->central.col(i) = (rp - rm) / (2 * fd_step);
+    xp(i) = xm(i) = x(i);
+  }
+  Eigen::VectorXd ones(lay.n);
+  for (int i = 0; i < lay.n; ++i) ones(i) = i % 2 ? -1.0 : 1.0;
+  const Eigen::VectorXd b = out->solver * ones;
+  DiskBlockLU blu;
+  blu.compute(lay, problem.rods, out->solver);
+  out->block_solve = blu.solve(b);
+  out->dense_solve = out->solver.partialPivLu().solve(b);
+  return true;
+}
+
 bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout& layout,
                        const FkOptions& fk_options, const DiskOptions& disk_options,
                        int samples, DiskComparison* out, std::string* error,

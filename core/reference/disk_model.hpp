@@ -220,4 +220,26 @@ bool compare_disks_vcm(const Robot& robot, const Conditions& c, const DiskLayout
                        int samples, DiskComparison* out, std::string* error,
                        const DiskWarmStart* warm = nullptr);
 
+namespace detail {
+
+/// The solver's linear algebra at a point, for tests/disk_model_test.cpp: the scaled
+/// Jacobian d(r ./ rs)/dz as the solver computes it (rod columns by chained span transfer
+/// matrices), by seeding the rod unknowns directly (the former method), and by central
+/// differences of the full residual (step fd_step in the scaled unknowns, every column
+/// integrating every rod); and J^-1 b by the block (Schur complement) solve and by a dense
+/// LU, b = J (1, -1, 1, ...).
+struct DiskLinearization {
+  Eigen::MatrixXd solver, direct, central;
+  Eigen::VectorXd block_solve, dense_solve;
+};
+
+/// At `at`'s unknowns (a solution of `problem` or of a neighbouring problem with the same
+/// structure) plus `perturb` times (sin 1, sin 2, ...) in the scaled unknowns. False if `at`
+/// does not fit the problem.
+bool disk_linearization(const DiskProblem& problem, const DiskOptions& options,
+                        const DiskSolution& at, double perturb, double fd_step,
+                        DiskLinearization* out);
+
+}  // namespace detail
+
 }  // namespace vcmap
