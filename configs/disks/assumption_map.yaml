@@ -22,7 +22,7 @@
 #               no distributed moment (the disk model has neither)
 #   solver:     the VCM's solver (steps_per_region 200 by default, tolerance, ...) and
 #               warm_start: true (default): each disk solve starts from the previous
-#               converged point of its row (Newton, then continuation from that point);
+#               converged point of its row (continuation from that point);
 #               false: every point from the VCM shape, then continuation from straight
 #   disk_model: {disks: 10 (per segment, or one per segment), tolerance: 1e-6,
 #                max_step: L/96 (RK4 step along a rod), max_iterations: 40,

@@ -45,21 +45,25 @@
 // (1). Between disks each rod is integrated with RK4 on a fixed grid.
 //
 // Solver. The Jacobian is exact: the rod columns by forward-mode AD (core/numerics/dual.hpp)
-// through the same RK4 traces (one integration of a rod gives 8 columns), the disk and
-// link columns, which need no integration, by central differences of the assembly. The
-// problem is stiff (axial rod stiffness EA/L is about 1e5 times the bending stiffness
-// EI/L^3 of the Fig. 8 rods): forward differences were not accurate enough beyond about
-// 60 deg, and the scaled residual norm is no usable merit function, since good Newton
-// steps often raise it. Newton steps are therefore damped by Deuflhard's natural
-// monotonicity test (affine covariant: accept a step length a when the simplified
-// correction |J^-1 r(x + a dz)| <= (1 - a/4) |dz|), solved by a dense LU. First Newton from
-// the VCM shape (when given; rod axial forces from the VCM's mu, eq. 14); if that fails, continuation in actuation and loads together
-// from the straight unloaded state, t = 0..1, with a secant predictor and an adaptive step
-// (halved when Newton fails, doubled after a quick convergence). The result is a status.
-// Warm start (DiskWarmStart, e.g. the previous point of a map): first Newton from the
-// given solution of a neighbouring problem with the same rods and disks, then
-// continuation from that problem to this one (actuation and loads interpolated), and only
-// then the VCM guess and the ramp from straight.
+// through the same RK4 traces, chained span transfer matrices (one Dual<14> pass per span:
+// its start state and its length), so one integration of a rod gives all its columns; the
+// disk and link columns, which need no integration, by central differences of the
+// assembly. The problem is stiff (axial rod stiffness EA/L is about 1e5 times the bending
+// stiffness EI/L^3 of the Fig. 8 rods): forward differences were not accurate enough
+// beyond about 60 deg, and the scaled residual norm is no usable merit function, since
+// good Newton steps often raise it. Newton steps are therefore damped by Deuflhard's
+// natural monotonicity test (affine covariant: accept a step length a when the simplified
+// correction |J^-1 r(x + a dz)| <= (1 - a/4) |dz|), solved by block elimination (the rod
+// blocks, which do not couple to each other, then the Schur complement over the disk and
+// link unknowns). First Newton from the VCM shape (when given; rod axial forces from the
+// VCM's mu, eq. 14); if that fails, continuation in actuation and loads together from the
+// straight unloaded state, t = 0..1, with a tangent predictor (dx/dt = -J^-1 dr/dt; the
+// quadratic through the last two solutions with that slope) and an adaptive step (halved
+// when Newton fails, doubled after a quick convergence). The result is a status.
+// Warm start (DiskWarmStart, e.g. the previous point of a map): continuation from the
+// given solution of a neighbouring problem with the same rods and disks to this one
+// (actuation and loads interpolated; the whole way first), and only then the VCM guess and
+// the ramp from straight.
 #pragma once
 
 #include <Eigen/Core>
@@ -181,8 +185,9 @@ bool warm_start_compatible(const DiskProblem& problem, const DiskWarmStart& warm
 
 /// Solves the disk problem; `vcm_guess` (may be null) seeds the initial guess from a
 /// converged VCM solution of the same robot, otherwise the straight configuration is used.
-/// `warm` (may be null; ignored unless warm_start_compatible) is tried first: Newton from
-/// warm->solution, then continuation from warm->problem to this one. (Tried and rejected
+/// `warm` (may be null; ignored unless warm_start_compatible) is tried first: continuation
+/// from warm->problem (solved by warm->solution) to this one, the first step the whole way
+/// from the tangent predictor. (Tried and rejected
 /// as first guesses: a secant predictor from the two previous points, whose residual at
 /// 10 deg steps beyond 30 deg was 10-1000 times that of the previous point itself, and the
 /// previous point corrected by the VCM's change, from which Newton failed from 20 deg on.)
