@@ -1102,7 +1102,7 @@ struct DiskRuns {
   /// before x) or, if null, evaluated at x; dr/dt by a central difference in t (the loads
   /// enter linearly, the rod displacements through the rod lengths). False if not finite.
   bool tangent(const DiskProblem* A, double t, const Frames& Fr, const Eigen::VectorXd& x,
-               const DiskBlockLU* lu, Eigen::VectorXd* dxdt) {
+               const DiskBlockLU* lu, Eigen::VectorXd* dxdt, Eigen::VectorXd* d2x = nullptr) {
     constexpr double kDt = 1e-4;
     Newton nw{problem, lay, Fr, options, {}, {}};
     make_scales(problem, lay, &nw.xs, &nw.rs);
@@ -1125,7 +1125,22 @@ struct DiskRuns {
                                  (2 * kDt);
     integrations += 2;
     *dxdt = -lu->solve(drdt).cwiseProduct(nw.xs);
-    return dxdt->allFinite();
+    if (!dxdt->allFinite()) return false;
+    if (d2x) {
+      // Along the path r(x(t), t) = 0: J x'' = -d^2/de^2 r(x + e x', t + e), the latter by a
+      // second difference (the path is strongly curved: a tangent step of 1/16 from a warm
+      // start left a residual of 0.04, 10^4 times the tolerance).
+      constexpr double kE = 1e-3;
+      const Eigen::VectorXd xp = x + kE * *dxdt, xm = x - kE * *dxdt;
+      const Eigen::VectorXd d2r =
+          (scaled_residual(blend_problem(A, problem, t + kE), lay, Fr, xp) +
+           scaled_residual(blend_problem(A, problem, t - kE), lay, Fr, xm) -
+           2.0 * scaled_residual(blend_problem(A, problem, t), lay, Fr, x)) / (kE * kE);
+      integrations += 3;
+      *d2x = -lu->solve(d2r).cwiseProduct(nw.xs);
+      if (!d2x->allFinite()) d2x->setZero();
+    }
+    return true;
   }
 
   /// Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
@@ -1134,13 +1149,14 @@ struct DiskRuns {
   /// convergence. Returns the t reached; xc holds the solution there.
   double ramp(const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt) {
     constexpr int kStepIterations = 10;
-    Eigen::VectorXd xprev = *xc, xg, dxdt;
+    Eigen::VectorXd xprev = *xc, xg, dxdt, d2x0;
     double t = 0, tprev = 0;
     DiskBlockLU lu;
-    bool tan = tangent(A, 0.0, Fc, *xc, nullptr, &dxdt);
+    bool tan = tangent(A, 0.0, Fc, *xc, nullptr, &dxdt, &d2x0);
     for (int tries = 0; t < 1 && tries < options.max_continuation_steps && dt >= 1e-5; ++tries) {
       const double tn = std::min(1.0, t + dt);
       xg = predict(*xc, xprev, tan ? &dxdt : nullptr, t, tprev, tn);
+      if (tan && t <= 0) xg += (0.5 * (tn - t) * (tn - t)) * d2x0;  // Taylor to 2nd order
       int it = 0;
       const DiskProblem Q = blend_problem(A, problem, tn);
       const double res = run(Q, Fc, &xg, std::min(options.max_iterations, kStepIterations), &it,
