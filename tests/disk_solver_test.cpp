@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "core/paper/fig8.hpp"
@@ -44,11 +45,16 @@ TEST(DiskSolver, TransferMatrixJacobianEqualsDirectADAndCentralDifferences) {
     ASSERT_TRUE(detail::disk_linearization(cmp.problem, DiskOptions{}, cmp.disks, perturb, 1e-6, &L));
     const double scale = L.direct.cwiseAbs().maxCoeff();
     ASSERT_GT(scale, 0);
+    std::printf("perturb %g: max|J| %.3g, max|J - J_direct| %.3g, max|J - J_central| %.3g, "
+                "|block - dense solve| / |dense| %.3g\n",
+                perturb, scale, (L.solver - L.direct).cwiseAbs().maxCoeff(),
+                (L.solver - L.central).cwiseAbs().maxCoeff(),
+                (L.block_solve - L.dense_solve).norm() / L.dense_solve.norm());
     // Same derivative, other rounding: round-off of the largest entries.
-    EXPECT_LE((L.solver - L.direct).cwiseAbs().maxCoeff(), 1e-10 * scale) << "perturb " << perturb;
+    EXPECT_LE((L.solver - L.direct).cwiseAbs().maxCoeff(), 1e-12 * scale) << "perturb " << perturb;
     // Central differences of the full residual (every rod integrated per column): their
     // O(h^2) and round-off error, far above the AD's, but they check the derivative itself.
-    EXPECT_LE((L.solver - L.central).cwiseAbs().maxCoeff(), 1e-5 * scale) << "perturb " << perturb;
+    EXPECT_LE((L.solver - L.central).cwiseAbs().maxCoeff(), 1e-6 * scale) << "perturb " << perturb;
     // Structure the block solve relies on: no rod's residuals depend on another rod's
     // unknowns (exact zeros), so the rod-rod part is block diagonal.
     int off = 0;
@@ -60,8 +66,9 @@ TEST(DiskSolver, TransferMatrixJacobianEqualsDirectADAndCentralDifferences) {
     }
     for (std::size_t a = 0; a < starts.size(); ++a) {
       for (std::size_t b = 0; b < starts.size(); ++b) {
-        if (a != b)
+        if (a != b) {
           EXPECT_EQ(L.solver.block(starts[a], starts[b], sizes[a], sizes[b]).cwiseAbs().maxCoeff(), 0.0);
+        }
       }
     }
     // The Schur-complement solve equals the dense LU solve and recovers the right-hand side's
