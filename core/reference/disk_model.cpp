@@ -291,8 +291,8 @@ void shifted_trace(const TraceT<Dual<K>>& D, int k, double h, RodTrace* T) {
 // crossings) gives the derivative of every crossing and of the end with respect to all
 // 6 + 7 end_disk unknowns of the rod in ONE integration of the rod, where seeding the
 // unknowns directly takes one integration per 8 of them (9 for a 10-disk rod). The result
-// is the same derivative (chain rule) up to round-off (tests/disk_model_test.cpp
-// SensitivityJacobianEqualsDirectAD).
+// is the same derivative (chain rule) up to round-off (tests/disk_solver_test.cpp
+// TransferMatrixJacobianEqualsDirectADAndCentralDifferences).
 constexpr int kRodState = 13;
 using SpanDual = Dual<kRodState + 1>;
 
@@ -603,7 +603,7 @@ struct Newton {
 
   /// The same Jacobian with the rod columns by seeding the rod unknowns directly, 8 per
   /// integration (the solver's method before the transfer matrices): the reference of
-  /// tests/disk_model_test.cpp.
+  /// tests/disk_solver_test.cpp.
   void jacobian_direct(const Eigen::VectorXd& x, const std::vector<RodTrace>& T, Eigen::MatrixXd* J) {
     constexpr int kDirs = 8;
     using D = Dual<kDirs>;
@@ -662,10 +662,11 @@ struct Newton {
 ///   J = [A B; C E],  A = diag(A_r) (one block per rod, 6 + 7 end_disk square),
 /// and J z = b is solved by the Schur complement S = E - sum_r C_r A_r^-1 B_r over the
 /// disk and link unknowns (6 D + D - 1): partial-pivot LUs of the rod blocks and of S cost
-/// about a fifth of the dense LU of J at 4 rods and 10 disks. Pivoting stays within the
+/// about a fifth of the flops of the dense LU of J at 4 rods and 10 disks (the solve at
+/// 90 deg: 2.3 s -> 1.4 s of CPU with the secant predictor). Pivoting stays within the
 /// blocks; the rod blocks are the single-rod problems with the disks held fixed, which are
-/// well posed (tests/disk_model_test.cpp BlockSolveEqualsDenseSolve). Deterministic: a
-/// fixed sequence of dense operations.
+/// well posed (tests/disk_solver_test.cpp: the block solve equals a dense LU solve to 2e-10).
+/// Deterministic: a fixed sequence of dense operations.
 struct DiskBlockLU {
   std::vector<int> off, cnt;  // rod blocks
   int m0 = 0, m = 0;          // start and size of the disk and link block
@@ -1070,7 +1071,7 @@ struct DiskRuns {
 
   /// Newton on Q from *xv (frames Fr); *iters its iterations; returns its final residual.
   /// Every ramp state meets options.tolerance: looser intermediate states (1e-4) made the
-  /// secant predictor worse and doubled the rejected steps at 60-90 deg.
+  /// (former) secant predictor worse and doubled the rejected steps at 60-90 deg.
   double run(const DiskProblem& Q, const Frames& Fr, Eigen::VectorXd* xv, int max_it, int* iters,
              DiskBlockLU* last_lu = nullptr) {
     Newton nw{Q, lay, Fr, options, {}, {}};
@@ -1144,9 +1145,12 @@ struct DiskRuns {
   }
 
   /// Continuation from problem A (t = 0, solved by xc in frames Fc; null A: straight and
-  /// unloaded) to `problem` (t = 1): every step starts from the secant predictor of the last
-  /// two solutions; the step halves when Newton fails and doubles after a quick
-  /// convergence. Returns the t reached; xc holds the solution there.
+  /// unloaded) to `problem` (t = 1): the first step starts from the second-order Taylor
+  /// predictor at t = 0 (x' and x'' from a Jacobian there), every later one from the
+  /// quadratic through the last two solutions with the tangent at the last (predict); the
+  /// step halves when Newton fails and doubles after a quick convergence (81 steps with the
+  /// former secant predictor at 90 deg and 10 disks, 6 now). Returns the t reached; xc
+  /// holds the solution there.
   double ramp(const DiskProblem* A, const Frames& Fc, Eigen::VectorXd* xc, double dt) {
     constexpr int kStepIterations = 10;
     Eigen::VectorXd xprev = *xc, xg, dxdt, d2x0;
