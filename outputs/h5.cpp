@@ -107,6 +107,17 @@ PropList make_plist(hid_t cls, std::string_view where) {
   return PropList(check_id(H5Pcreate(cls), "creating a property list", where));
 }
 
+PropList dataset_plist(std::string_view where) {
+  PropList dcpl = make_plist(H5P_DATASET_CREATE, where);
+  check(H5Pset_attr_creation_order(dcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
+        "tracking attribute creation order", where);
+  return dcpl;
+}
+
+void write_string_attr(hid_t obj, const std::string& name, const std::string& value, std::string_view where) {
+  if (!value.empty()) write_attribute(obj, name, value, where);
+}
+
 PropList file_access(std::string_view where) {
   PropList fapl = make_plist(H5P_FILE_ACCESS, where);
   check(H5Pset_file_locking(fapl, false, true), "disabling HDF5 file locking", where);

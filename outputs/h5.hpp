@@ -117,6 +117,10 @@ Datatype vlen_utf8_type(std::string_view where);
 /// Property list of `cls` (H5P_FILE_CREATE, H5P_DATASET_CREATE, ...).
 PropList make_plist(hid_t cls, std::string_view where);
 
+/// Dataset creation list with attribute creation order tracked and indexed
+/// (docs/hdf5-layout.md §2): study files and summaries.
+PropList dataset_plist(std::string_view where);
+
 /// File access list used for every file vcmap::out opens: HDF5's flock()-based file
 /// locking off, so readers can look at a study while it is written (the writer guards
 /// against a second writer with its own fcntl lock), and so one process may open the
@@ -126,6 +130,9 @@ PropList file_access(std::string_view where);
 /// Creates (or replaces) attribute `name` on `obj`.
 void write_attribute(hid_t obj, const std::string& name, const AttrValue& value,
                      std::string_view where);
+
+/// write_attribute of a string, skipped when `value` is empty (an optional attribute).
+void write_string_attr(hid_t obj, const std::string& name, const std::string& value, std::string_view where);
 
 /// Writes a scalar attribute of the given native type (e.g. `_FillValue` of a uint8).
 void write_scalar_attribute(hid_t obj, const std::string& name, hid_t native_type,

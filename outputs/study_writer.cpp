@@ -68,17 +68,8 @@ void fill_bytes(Variable::Type t, void* out) {
   }
 }
 
-/// Property list of a dataset: attribute creation order tracked and indexed (docs/hdf5-layout.md §2).
-h5::PropList dataset_plist(std::string_view where) {
-  h5::PropList dcpl = h5::make_plist(H5P_DATASET_CREATE, where);
-  check(H5Pset_attr_creation_order(dcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-        "tracking attribute creation order", where);
-  return dcpl;
-}
-
-void write_string_attr(hid_t obj, const std::string& name, const std::string& value, std::string_view where) {
-  if (!value.empty()) h5::write_attribute(obj, name, value, where);
-}
+using h5::dataset_plist;
+using h5::write_string_attr;
 
 }  // namespace
 

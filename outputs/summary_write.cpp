@@ -37,16 +37,7 @@ std::string short_number(double v) {
   return buf;
 }
 
-h5::PropList dataset_plist(std::string_view where) {
-  h5::PropList dcpl = h5::make_plist(H5P_DATASET_CREATE, where);
-  check(H5Pset_attr_creation_order(dcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),
-        "tracking attribute creation order", where);
-  return dcpl;
-}
-
-void string_attr(hid_t obj, const std::string& name, const std::string& value, std::string_view where) {
-  if (!value.empty()) h5::write_attribute(obj, name, value, where);
-}
+using h5::dataset_plist;
 
 struct Writer {
   const StudySummary& s;
@@ -74,13 +65,13 @@ struct Writer {
                         at);
     h5::write_attribute(f, "Conventions", std::string("CF-1.8"), at);
     h5::write_attribute(f, "source", s.source.string(), at);
-    string_attr(f, "source_study_name", s.study_name, at);
+    h5::write_string_attr(f, "source_study_name", s.study_name, at);
     h5::write_attribute(f, "reduced_axes", reduced, at);
     h5::write_attribute(f, "volume_method", s.volume_method, at);
-    string_attr(f, "volume_note", s.volume_note, at);
+    h5::write_string_attr(f, "volume_note", s.volume_note, at);
     h5::write_attribute(f, "vcmap_version", std::string(VCMAP_VERSION), at);
     h5::write_attribute(f, "summary_kind", s.kind, at);
-    string_attr(f, "pareto_axes", pareto_axes, at);
+    h5::write_string_attr(f, "pareto_axes", pareto_axes, at);
   }
 
   void coordinates() {
@@ -92,8 +83,8 @@ struct Writer {
                               "creating coordinate dataset", w));
       check(H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.values.data()), "writing", w);
       check(H5DSset_scale(ds, a.name.c_str()), "making a dimension scale", w);
-      string_attr(ds, "units", a.units, w);
-      string_attr(ds, "long_name", a.long_name, w);
+      h5::write_string_attr(ds, "units", a.units, w);
+      h5::write_string_attr(ds, "long_name", a.long_name, w);
       scales.push_back(std::move(ds));
       dims.push_back(a.values.size());
     }

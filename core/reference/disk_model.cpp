@@ -573,11 +573,26 @@ struct Newton {
   // central difference, which is exact here because the assembly is at most bilinear in
   // (unknown, trace) (p_end x n_end, (p - p_d) x f). Disk and link columns need no
   // integration: central differences of the assembly with step fd_step.
+  /// Unknowns and traces shifted by +-h xs(i) along one rod unknown i, for a column.
+  struct ShiftedColumn {
+    std::vector<RodTrace> Tp, Tm;
+    Eigen::VectorXd xp, xm, rp, rm;
+  };
+  /// Column i of the scaled Jacobian once Tp / Tm hold the traces shifted along unknown
+  /// i: the central difference of the assembly, which is exact (at most bilinear).
+  void assembly_column(int i, double h, const Eigen::VectorXd& x, ShiftedColumn* c, Eigen::MatrixXd* J) {
+    c->xp(i) = x(i) + h * xs(i);
+    c->xm(i) = x(i) - h * xs(i);
+    assemble(P, lay, F, c->xp, c->Tp, &c->rp);
+    assemble(P, lay, F, c->xm, c->Tm, &c->rm);
+    J->col(i) = (c->rp - c->rm).cwiseQuotient(rs) / (2 * h);
+    c->xp(i) = c->xm(i) = x(i);
+  }
+
   void jacobian(const Eigen::VectorXd& x, const std::vector<RodTrace>& T, Eigen::MatrixXd* J) {
     constexpr double h = 1e-4;  // any h is exact for a quadratic; this one limits roundoff
     J->resize(lay.n, lay.n);
-    std::vector<RodTrace> Tp = T, Tm = T;
-    Eigen::VectorXd xp = x, xm = x, rp, rm;
+    ShiftedColumn c{T, T, x, x, {}, {}};
     Eigen::MatrixXd D;
     for (std::size_t rr = 0; rr < P.rods.size(); ++rr) {
       const int o = lay.rod_off[rr];
@@ -586,16 +601,11 @@ struct Newton {
       ++integrations;
       for (int j = 0; j < cnt; ++j) {
         const int i = o + j;
-        shifted_trace(T[rr], D, j, h * xs(i), &Tp[rr]);
-        shifted_trace(T[rr], D, j, -h * xs(i), &Tm[rr]);
-        xp(i) = x(i) + h * xs(i);
-        xm(i) = x(i) - h * xs(i);
-        assemble(P, lay, F, xp, Tp, &rp);
-        assemble(P, lay, F, xm, Tm, &rm);
-        J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * h);
-        xp(i) = xm(i) = x(i);
+        shifted_trace(T[rr], D, j, h * xs(i), &c.Tp[rr]);
+        shifted_trace(T[rr], D, j, -h * xs(i), &c.Tm[rr]);
+        assembly_column(i, h, x, &c, J);
       }
-      Tp[rr] = Tm[rr] = T[rr];
+      c.Tp[rr] = c.Tm[rr] = T[rr];
     }
     disk_link_columns(x, T, J);
     ++jacobians;
@@ -609,8 +619,7 @@ struct Newton {
     using D = Dual<kDirs>;
     constexpr double h = 1e-4;  // any h is exact for a quadratic; this one limits roundoff
     J->resize(lay.n, lay.n);
-    std::vector<RodTrace> Tp = T, Tm = T;
-    Eigen::VectorXd xp = x, xm = x, rp, rm;
+    ShiftedColumn c{T, T, x, x, {}, {}};
     std::vector<D> xb;
     TraceT<D> td;
     for (std::size_t rr = 0; rr < P.rods.size(); ++rr) {
@@ -624,18 +633,12 @@ struct Newton {
         trace_rod_t<D>(P, lay, static_cast<int>(rr), xb.data(), &td, nullptr, nullptr, nullptr);
         ++integrations;
         for (int k = 0; k < nd; ++k) {
-          const int i = o + c0 + k;
-          shifted_trace(td, k, h, &Tp[rr]);
-          shifted_trace(td, k, -h, &Tm[rr]);
-          xp(i) = x(i) + h * xs(i);
-          xm(i) = x(i) - h * xs(i);
-          assemble(P, lay, F, xp, Tp, &rp);
-          assemble(P, lay, F, xm, Tm, &rm);
-          J->col(i) = (rp - rm).cwiseQuotient(rs) / (2 * h);
-          xp(i) = xm(i) = x(i);
+          shifted_trace(td, k, h, &c.Tp[rr]);
+          shifted_trace(td, k, -h, &c.Tm[rr]);
+          assembly_column(o + c0 + k, h, x, &c, J);
         }
       }
-      Tp[rr] = Tm[rr] = T[rr];
+      c.Tp[rr] = c.Tm[rr] = T[rr];
     }
     disk_link_columns(x, T, J);
   }
