@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <type_traits>
 #include <vector>
 
 #include "core/model/conditions.hpp"
@@ -120,24 +121,65 @@ inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
   dy->U = Vec2<T>(ux, uy);                           // U' = u_xy
 }
 
-/// One fixed step of length h (negative h integrates towards the base) by the shared
-/// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler) on (p, q, n, m, U),
-/// then q normalised and R = R(q) (docs/model.md §5.3). h is a double, or a dual number
-/// when the step length is an unknown (the IK's stem, core/solvers/ik.cpp).
+namespace detail {
+
+/// The body of step() below.
+/// (Not always_inline: GCC then inlines it before flattening step_flat, and the lambdas
+/// stay out of line again.)
 template <class T, class H>
-inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
-                 State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
-  const auto f = [&P](const State<T>& s, State<T>* ds) { rhs(P, s, ds); };
+inline void step_body(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
+                      State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
+  const RegionParams<T> Pl = P;  // a local copy: the stages' stores cannot alias it
+  const H hl = h;
+  const auto f = [&Pl](const State<T>& s, State<T>* ds) { rhs(Pl, s, ds); };
   const auto add = [](State<T>* s, const H& a, const State<T>& d) { s->axpy(a, d); };
   const auto stage = [](State<T>* t, const State<T>& s, const H& a, const State<T>& d) {
     t->assign_axpy(s, a, d);
   };
   if (method == Integrator::euler) {
-    numerics::euler_step(h, y, k1, f, add);
+    numerics::euler_step(hl, y, k1, f, add);
   } else {
-    numerics::rk4_step(h, y, k1, k2, k3, k4, tmp, f, add, stage);
+    numerics::rk4_step(hl, y, k1, k2, k3, k4, tmp, f, add, stage);
   }
   y->finish_step();
+}
+
+/// The scalar step, flattened (see step()), one function per method.
+template <Integrator kMethod>
+[[gnu::flatten]] inline void step_flat(const RegionParams<double>& P, double h,
+                                       State<double>* y, State<double>* k1, State<double>* k2,
+                                       State<double>* k3, State<double>* k4, State<double>* tmp) {
+  step_body(kMethod, P, h, y, k1, k2, k3, k4, tmp);
+}
+
+}  // namespace detail
+
+/// One fixed step of length h (negative h integrates towards the base) by the shared
+/// steppers of core/numerics/rk4.hpp (sequential-axpy RK4, or Euler) on (p, q, n, m, U),
+/// then q normalised and R = R(q) (docs/model.md §5.3). h is a double, or a dual number
+/// when the step length is an unknown (the IK's stem, core/solvers/ik.cpp).
+///
+/// The scalar step (T = H = double, the hot path) is `flatten`ed: the stepper, its lambdas
+/// and the right-hand side inlined into one body, the region's parameters and h copied to
+/// locals. Without it GCC keeps the right-hand side's lambda out of line, every stage point
+/// goes through memory and is reloaded in wider loads than it was stored with (store-
+/// forwarding stalls: perf showed the hottest instructions to be those loads), and the
+/// stores through the state pointers may alias the parameters, which are then reloaded.
+/// The same operations in the same order: bit-identical results. One scalar integration
+/// 4.96 -> 4.1 us (README, Performance). The dual steps are not flattened: their code grew
+/// and BM_fk_cold was 30 % slower.
+template <class T, class H>
+inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
+                 State<T>* k1, State<T>* k2, State<T>* k3, State<T>* k4, State<T>* tmp) {
+  if constexpr (std::is_same_v<T, double> && std::is_same_v<H, double>) {
+    if (method == Integrator::rk4) {
+      detail::step_flat<Integrator::rk4>(P, h, y, k1, k2, k3, k4, tmp);
+    } else {
+      detail::step_flat<Integrator::euler>(P, h, y, k1, k2, k3, k4, tmp);
+    }
+  } else {
+    detail::step_body(method, P, h, y, k1, k2, k3, k4, tmp);
+  }
 }
 
 /// Body-frame r x f summed over the rods of segment `seg` only (0-based), used at its
