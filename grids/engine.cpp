@@ -645,7 +645,14 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   bool have_guess = false;
   std::size_t prev_design = kNone;
   detail::RowPredictor pred;
+  detail::JacobianDrift drift;
   const std::vector<double>& row_values = axes[A - 1].values[0];
+  auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
+  // The coarse AD Jacobian of the drift's refreshes (the LM's own Jacobian grid).
+  FkOptions jopt = opt;
+  if (opt.jacobian_steps_per_region > 0 && opt.jacobian_steps_per_region < opt.steps_per_region) {
+    jopt.steps_per_region = opt.jacobian_steps_per_region;
+  }
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
@@ -656,6 +663,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       ++out->status_counts[static_cast<int>(SolveStatus::invalid_input)];
       have_guess = false;
       pred.reset();
+      drift.reset();
       mark_infeasible(C, out, j);
     };
 
@@ -675,7 +683,10 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       guess.solved_for.reset();
       guess.residual.resize(0);
     }
-    if (design != prev_design) pred.reset();
+    if (design != prev_design) {
+      pred.reset();
+      drift.reset();
+    }
     prev_design = design;
 
     Conditions cond = study_.conditions;
@@ -689,6 +700,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
 
     // Warm start from the previous point; else cold, then continuation.
     int iterations = 0, integrations = 0;
+    const bool chained = have_guess;
     auto attempt = [&](const ResolvedConditions& r, const FkGuess* g, const FkOutputs& o) {
       FkSolution s = solve_fk_resolved(*robot, w.ws, r, g, opt, o);
       iterations += s.summary.iterations;
@@ -700,7 +712,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     if (have_guess) {
       // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual
       // is then unknown, in place of the previous point's.
-      if (pred.wanted() && j < row_values.size() && pred.predict(row_values[j], &guess.x)) {
+      if (pred.wanted() && pred.predict(row_value(j), &guess.x)) {
         guess.solved_for.reset();
         guess.residual.resize(0);
       }
@@ -726,6 +738,24 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
         }
       }
       ok = sol.summary.ok();
+    }
+
+    // The carried Jacobian (engine_internal.hpp, JacobianDrift): the chain's first point
+    // gives the first clean one (the LM's); a chained point that needed kRefreshAfter or
+    // more integrations a fresh coarse AD Jacobian (one dual integration, counted).
+    constexpr int kRefreshAfter = 3;
+    if (ok && study_.cold.warm_start) {
+      if (!drift.have_clean()) {
+        if (sol.jacobian.rows() == sol.x.size()) drift.clean(row_value(j), sol.jacobian);
+      } else if (chained && integrations >= kRefreshAfter) {
+        Eigen::MatrixXd J;
+        ++integrations;
+        if (exact_jacobian(*robot, w.ws, rc, jopt, sol.x, &J)) {
+          sol.jacobian = J;
+          sol.jacobian_exact = jopt.steps_per_region == opt.steps_per_region;
+          drift.clean(row_value(j), J);
+        }
+      }
     }
 
     const SolveStatus status = sol.summary.status;
@@ -793,9 +823,19 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     have_guess = ok && study_.cold.warm_start;
     if (have_guess) {
       guess = sol.as_guess();
-      pred.push(j < row_values.size() ? row_values[j] : kNaN, sol.x, integrations);
+      if (j + 1 < Lrow) drift.carry(row_value(j), row_value(j + 1), &guess.jacobian);
+      // The predictor gets x denoised by one quasi-Newton step from its own residual,
+      // x - J^-1 r (no integration): the extrapolation amplifies the residual's noise.
+      Eigen::VectorXd xs = sol.x;
+      if (sol.jacobian.rows() == xs.size() && sol.jacobian.cols() == xs.size() &&
+          sol.residual.size() == xs.size()) {
+        const Eigen::VectorXd dx = sol.jacobian.partialPivLu().solve(sol.residual);
+        if (dx.allFinite()) xs -= dx;
+      }
+      pred.push(row_value(j), xs, integrations);
     } else {
       pred.reset();
+      drift.reset();
     }
   }
 }

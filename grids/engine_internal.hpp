@@ -39,27 +39,40 @@ inline void unravel(std::size_t flat, const std::vector<GridAxis>& axes, std::si
 /// Broyden's step from the previous point's unknowns and its shifted residual (no
 /// integration): the tangent predictor dx = -B^-1 dr. Where the solution is linear in the
 /// row parameter (an actuation row without loads) that step is exact and the point costs
-/// one integration. Elsewhere its error is that of B, a Broyden-updated Jacobian: about 10 %,
-/// and the corrector (Broyden) then took 5-7 integrations per point on the default study's
-/// loaded rows. So once a point of the chain needed more than one integration, the next
-/// one starts instead from the Lagrange polynomial through the last (up to kOrder + 1)
-/// converged unknowns of the chain, in the row parameter's values (uneven spacing
-/// allowed), at least kMinOrder + 1 of them: an O(dp^(k+1)) prediction, whose residual
-/// (one integration) is then corrected by Broyden. Measured on configs/studies/default.yaml
-/// (README, Performance): mean integrations per point 4.36 -> 2.66; orders 1 (the secant)
-/// and 2 alone were no better than the tangent, 5 better than 4, 6 no better than 5.
-/// Everything is within the row, so results stay bit-identical across thread counts.
+/// one integration. Elsewhere its error is that of B, a Broyden-updated Jacobian, and the
+/// corrector (Broyden) then took 5-7 integrations per point on the default study's loaded
+/// rows. So once a point of the chain needed more than one integration, every later point
+/// of the chain starts instead from the Lagrange polynomial through the last (up to
+/// kOrder + 1) pushed unknowns, in the row parameter's values (uneven spacing allowed),
+/// at least kMinOrder + 1 of them, plus the error of the previous prediction (the pushed
+/// unknowns minus what was predicted for them): the truncation error of the extrapolation
+/// varies slowly along the row, so the feedback removes most of it. The engine pushes
+/// denoised unknowns (one quasi-Newton step from the converged point, no integration):
+/// the extrapolation amplifies the converged residual's noise about 60-fold.
+/// Measured on configs/studies/default.yaml (README, Performance): order 6 with the
+/// feedback was better than 5, 4 or 3 with or without it; the predictor staying on after
+/// a one-integration point better than turning it off (that point's successor then took
+/// 5-7 integrations from the tangent step). Everything is within the row, so results stay
+/// bit-identical across thread counts.
 class RowPredictor {
  public:
   /// Forgets the chain (a failed or invalid point, another design).
-  void reset() { n_ = 0; want_ = false; }
+  void reset() {
+    n_ = 0;
+    want_ = false;
+    have_err_ = have_pred_ = false;
+  }
   /// False while the tangent step of the warm start (Broyden's first step from the shifted
-  /// residual, no integration) needs no correction: then it is exact (e.g. an actuation
-  /// row without loads) and better than any extrapolation.
+  /// residual, no integration) has needed no correction in this chain: then it is exact
+  /// (e.g. an actuation row without loads) and better than any extrapolation.
   bool wanted() const { return want_; }
-  /// Appends the converged unknowns x at row parameter p, whose solve took `integrations`.
+  /// Appends the unknowns x at row parameter p, whose solve took `integrations`; if the
+  /// last predict() was for p, its error x - prediction feeds the next prediction.
   void push(double p, const Eigen::VectorXd& x, int integrations) {
-    want_ = integrations > 1;
+    want_ = want_ || integrations > 1;
+    have_err_ = have_pred_ && pred_p_ == p && pred_.size() == x.size();
+    if (have_err_) err_ = x - pred_;
+    have_pred_ = false;
     for (int k = kMax - 1; k > 0; --k) {
       p_[k] = p_[k - 1];
       x_[k].swap(x_[k - 1]);
@@ -70,7 +83,22 @@ class RowPredictor {
   }
   /// Sets *x to the prediction at row parameter p; false (x untouched) with fewer than
   /// kMinOrder + 1 points, two equal parameter values among them, or a non-finite result.
-  bool predict(double p, Eigen::VectorXd* x) const {
+  bool predict(double p, Eigen::VectorXd* x) {
+    Eigen::VectorXd r;
+    if (!lagrange(p, &r)) return false;
+    pred_ = r;
+    pred_p_ = p;
+    have_pred_ = true;
+    if (have_err_ && err_.size() == r.size()) r += err_;
+    if (!r.allFinite()) return false;
+    *x = r;
+    return true;
+  }
+
+  static constexpr int kOrder = 6, kMinOrder = 1;
+
+ private:
+  bool lagrange(double p, Eigen::VectorXd* x) const {
     const int m = std::min(kOrder, n_ - 1);
     if (m < kMinOrder) return false;
     Eigen::VectorXd r = Eigen::VectorXd::Zero(x_[0].size());
@@ -89,14 +117,51 @@ class RowPredictor {
     return true;
   }
 
-  static constexpr int kOrder = 5, kMinOrder = 2;
-
- private:
   static constexpr int kMax = kOrder + 1;
   int n_ = 0;
   bool want_ = false;
   double p_[kMax] = {};
   Eigen::VectorXd x_[kMax];
+  Eigen::VectorXd pred_, err_;  ///< the last prediction (without feedback) and its error
+  double pred_p_ = 0;
+  bool have_pred_ = false, have_err_ = false;
+};
+
+/// The Jacobian carried along a warm-started FK row (issue 18, item 2). The solver's
+/// Broyden-updated Jacobian B is exact only along its own steps; the exact Jacobian
+/// changes by about 10 % per point on the default study's 40 g rows, so a carried B lost
+/// its use there (|I - B^-1 J| grew past 1 within 20 points). The engine refreshes it with
+/// a coarse AD Jacobian at a converged point that was expensive and carries B plus the
+/// drift between the last two clean Jacobians (a refresh or the row start's LM Jacobian),
+/// linearly in the row parameter.
+class JacobianDrift {
+ public:
+  void reset() { have_clean_ = have_rate_ = false; }
+  bool have_clean() const { return have_clean_; }
+  /// A clean Jacobian J at row parameter p.
+  void clean(double p, const Eigen::MatrixXd& J) {
+    if (have_clean_ && p != p_ && std::isfinite(p) && std::isfinite(p_) &&
+        J.rows() == J_.rows() && J.cols() == J_.cols()) {
+      rate_ = (J - J_) / (p - p_);
+      have_rate_ = rate_.allFinite();
+    }
+    J_ = J;
+    p_ = p;
+    have_clean_ = true;
+  }
+  /// *B (the Jacobian at row parameter p) moved to row parameter `next`.
+  void carry(double p, double next, Eigen::MatrixXd* B) const {
+    const double dp = next - p;
+    if (!have_rate_ || !std::isfinite(dp) || B->rows() != rate_.rows() || B->cols() != rate_.cols()) {
+      return;
+    }
+    *B += dp * rate_;
+  }
+
+ private:
+  Eigen::MatrixXd J_, rate_;
+  double p_ = 0;
+  bool have_clean_ = false, have_rate_ = false;
 };
 
 }  // namespace detail

@@ -1,8 +1,9 @@
 // The predictor of warm-started FK rows (grids/engine_internal.hpp, issue 18 item 2): the
 // Lagrange extrapolation is exact for polynomials of its order on uneven spacing and
-// refuses degenerate input; predicted rows equal cold solves within the solver tolerance,
-// stay bit-identical across thread counts and backends, and need fewer integrations than
-// the tangent step alone.
+// refuses degenerate input, its error feedback removes a constant truncation error, the
+// carried Jacobian's drift is exact for a linear J(p); predicted rows equal cold solves
+// within the solver tolerance, stay bit-identical across thread counts and backends, and
+// need fewer integrations than the tangent step alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,6 +17,7 @@
 namespace vcmap::grid {
 namespace {
 
+using detail::JacobianDrift;
 using detail::RowPredictor;
 using testing::bitwise_equal;
 using testing::run_rows;
@@ -32,30 +34,82 @@ Eigen::VectorXd poly(double p, int deg) {
 }
 
 TEST(RowPredictor, ExactForPolynomialsOfItsOrderOnUnevenSpacing) {
-  const double ps[] = {0.0, 0.1, 0.25, 0.3, 0.45, 0.6};
+  const double ps[] = {0.0, 0.1, 0.25, 0.3, 0.45, 0.6, 0.62};
+  static_assert(RowPredictor::kOrder + 1 <= 7);
   RowPredictor pr;
-  for (int k = 0; k < 6; ++k) pr.push(ps[k], poly(ps[k], RowPredictor::kOrder), 2);
+  for (double p : ps) pr.push(p, poly(p, RowPredictor::kOrder), 2);
   Eigen::VectorXd x;
   ASSERT_TRUE(pr.predict(0.7, &x));
   const Eigen::VectorXd want = poly(0.7, RowPredictor::kOrder);
   EXPECT_LT((x - want).cwiseAbs().maxCoeff(), 1e-11 * want.cwiseAbs().maxCoeff());
   // A polynomial of one degree more is not reproduced (the test can fail).
   RowPredictor hi;
-  for (int k = 0; k < 6; ++k) hi.push(ps[k], poly(ps[k], RowPredictor::kOrder + 1), 2);
+  for (double p : ps) hi.push(p, poly(p, RowPredictor::kOrder + 1), 2);
   ASSERT_TRUE(hi.predict(0.7, &x));
   EXPECT_GT((x - poly(0.7, RowPredictor::kOrder + 1)).cwiseAbs().maxCoeff(), 1e-6);
 }
 
 TEST(RowPredictor, UsesTheLowerOrderWhileTheChainIsShort) {
+  static_assert(RowPredictor::kMinOrder == 1);
   RowPredictor pr;
   Eigen::VectorXd x = Eigen::VectorXd::Constant(3, 42.0);
-  pr.push(0.0, poly(0.0, 2), 3);
-  pr.push(0.2, poly(0.2, 2), 3);
-  EXPECT_FALSE(pr.predict(0.4, &x));  // a secant only: below kMinOrder
+  pr.push(0.0, poly(0.0, 1), 3);
+  EXPECT_FALSE(pr.predict(0.4, &x));  // one point: nothing to extrapolate
   EXPECT_EQ(x[0], 42.0);              // untouched
-  pr.push(0.5, poly(0.5, 2), 3);
-  ASSERT_TRUE(pr.predict(0.9, &x));   // quadratic through three points: exact
+  pr.push(0.2, poly(0.2, 1), 3);
+  ASSERT_TRUE(pr.predict(0.5, &x));   // the secant: exact for a line
+  EXPECT_LT((x - poly(0.5, 1)).cwiseAbs().maxCoeff(), 1e-12);
+  RowPredictor q;
+  for (double p : {0.0, 0.2, 0.5}) q.push(p, poly(p, 2), 3);
+  ASSERT_TRUE(q.predict(0.9, &x));    // quadratic through three points: exact
   EXPECT_LT((x - poly(0.9, 2)).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(RowPredictor, ErrorFeedbackRemovesAConstantTruncationError) {
+  // On even spacing, the error of the order-k extrapolation of a polynomial of degree
+  // k + 1 is the same at every point: the feedback of the previous error cancels it.
+  constexpr int deg = RowPredictor::kOrder + 1;
+  const double h = 0.1;
+  RowPredictor pr;
+  for (int k = 0; k <= RowPredictor::kOrder; ++k) pr.push(k * h, poly(k * h, deg), 2);
+  Eigen::VectorXd x;
+  double p = (RowPredictor::kOrder + 1) * h;
+  ASSERT_TRUE(pr.predict(p, &x));
+  const double plain = (x - poly(p, deg)).cwiseAbs().maxCoeff();
+  EXPECT_GT(plain, 1e-6);  // the plain extrapolation is off
+  pr.push(p, poly(p, deg), 2);
+  p += h;
+  ASSERT_TRUE(pr.predict(p, &x));
+  EXPECT_LT((x - poly(p, deg)).cwiseAbs().maxCoeff(), 1e-6 * plain);
+  // Without a prediction for the pushed point, there is no feedback.
+  RowPredictor nofb;
+  for (int k = 0; k <= RowPredictor::kOrder + 1; ++k) nofb.push(k * h, poly(k * h, deg), 2);
+  ASSERT_TRUE(nofb.predict(p, &x));
+  EXPECT_NEAR((x - poly(p, deg)).cwiseAbs().maxCoeff(), plain, 1e-6 * plain);
+}
+
+TEST(JacobianDrift, CarriesALinearJacobianExactly) {
+  auto J = [](double p) {
+    Eigen::MatrixXd m(2, 2);
+    m << 1 + 2 * p, -p, 0.5, 3 - p;
+    return m;
+  };
+  JacobianDrift d;
+  EXPECT_FALSE(d.have_clean());
+  Eigen::MatrixXd B = J(0.3);
+  d.carry(0.3, 0.4, &B);  // no rate yet: unchanged
+  EXPECT_EQ((B - J(0.3)).norm(), 0.0);
+  d.clean(0.1, J(0.1));
+  EXPECT_TRUE(d.have_clean());
+  d.clean(0.3, J(0.3));
+  B = J(0.35);
+  d.carry(0.35, 0.5, &B);
+  EXPECT_LT((B - J(0.5)).norm(), 1e-12);
+  d.reset();
+  EXPECT_FALSE(d.have_clean());
+  B = J(0.35);
+  d.carry(0.35, 0.5, &B);
+  EXPECT_EQ((B - J(0.35)).norm(), 0.0);
 }
 
 TEST(RowPredictor, RefusesEqualParametersAndForgetsOnReset) {
@@ -71,9 +125,14 @@ TEST(RowPredictor, RefusesEqualParametersAndForgetsOnReset) {
   ok.reset();
   EXPECT_FALSE(ok.wanted());
   EXPECT_FALSE(ok.predict(0.3, &x));
-  // A point solved by the tangent step alone (one integration) turns the predictor off.
+  // A chain solved by the tangent step alone (one integration per point) does not want it;
+  // once a point needed more, it stays on for the chain.
   for (double p : {0.0, 0.1, 0.2}) ok.push(p, poly(p, 2), 1);
   EXPECT_FALSE(ok.wanted());
+  ok.push(0.3, poly(0.3, 2), 2);
+  EXPECT_TRUE(ok.wanted());
+  ok.push(0.4, poly(0.4, 2), 1);
+  EXPECT_TRUE(ok.wanted());
 }
 
 /// Loaded theta1 rows (40 g tip weight, the default study's hardest rows), tip pose only.
@@ -118,9 +177,11 @@ TEST(GridEnginePredictor, PredictedRowsEqualColdSolvesBitIdenticalAcrossThreads)
     }
   }
   // The tangent step alone took 7.1 integrations per warm point on these rows (measured
-  // before the predictor), the predicted start 3.9 (counts, not times: deterministic).
+  // before the predictor), the order-5 predicted start 3.9, the order-6 one with error
+  // feedback, denoised points and the drifting refreshed Jacobian 2.65, refreshes
+  // included (counts, not times: deterministic).
   const double mean = static_cast<double>(warm_integ) / static_cast<double>(warm_points);
-  EXPECT_LT(mean, 5.0) << "mean integrations per warm point " << mean;
+  EXPECT_LT(mean, 3.0) << "mean integrations per warm point " << mean;
   for (const auto& [backend, threads] : {std::pair{Backend::tbb, 2}, std::pair{Backend::openmp, 2}}) {
     const auto other = run_rows(warm, backend, threads);
     for (const auto& [row, r] : a) EXPECT_TRUE(bitwise_equal(r, other.at(row))) << "row " << row;
