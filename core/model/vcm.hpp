@@ -223,13 +223,39 @@ struct StepScratch {
 };
 
 /// Receives every node of a forward integration (for shapes and diagnostics).
-/// `region` 0 is the stem; nodes include both ends of each region.
+/// `region` 0 is the stem; nodes include both ends of each region. An integration records
+/// s, region, p, R, n and m only; dp and u are derived by complete_nodes() for the one
+/// integration whose nodes are used (every integration of a solve records, since which one
+/// converges is known only afterwards).
 struct NodeRecord {
   double s = 0;                 ///< arc length [m]
   int region = 0;
-  Eigen::Vector3d p, dp;        ///< position and p' = R v
+  Eigen::Vector3d p, dp;        ///< position and p' = R v (dp: after complete_nodes)
   Eigen::Matrix3d R;
-  Eigen::Vector2d u;            ///< body curvature [1/m]
+  Eigen::Vector3d n, m;         ///< internal force and moment, world
+  Eigen::Vector2d u;            ///< body curvature [1/m] (after complete_nodes)
 };
+
+/// Fills dp = R v and u of every node from its R, n and m (strains(), the right-hand
+/// side's own formulas, so the values are those the integration had).
+inline void complete_nodes(const Robot& robot, std::vector<NodeRecord>* nodes) {
+  State<double> y;
+  RegionParams<double> P;
+  int region = -1;
+  for (NodeRecord& nd : *nodes) {
+    if (nd.region != region) {
+      region = nd.region;
+      P.inv_bending = 1.0 / robot.region(region).bending;
+      P.inv_shear = 1.0 / robot.region(region).shear;
+    }
+    y.R = nd.R;
+    y.n = nd.n;
+    y.m = nd.m;
+    Vec3<double> v, u;
+    strains(P, y, &v, &u);
+    nd.dp = nd.R * v;
+    nd.u = u.head<2>();
+  }
+}
 
 }  // namespace vcmap

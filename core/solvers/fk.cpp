@@ -200,16 +200,14 @@ namespace {
 struct NodeObserver {
   std::vector<NodeRecord>* nodes;
   void operator()(double s, int region, const State<double>& y, const RegionParams<double>& P) const {
-    NodeRecord rec;
+    (void)P;  // dp and u: complete_nodes(), for the integration whose nodes are used
+    NodeRecord& rec = nodes->emplace_back();
     rec.s = s;
     rec.region = region;
     rec.p = y.p;
     rec.R = y.R;
-    Vec3<double> v, u;
-    strains(P, y, &v, &u);
-    rec.dp = y.R * v;
-    rec.u = u.head<2>();
-    nodes->push_back(rec);
+    rec.n = y.n;
+    rec.m = y.m;
   }
 };
 
@@ -498,7 +496,7 @@ bool broyden(ScaledProblem& prob, const FkOptions& opt, SolveSummary* sum, Eigen
 
 /// Shape samples and the assumption-3 error of `sol` from the nodes of its integration.
 void outputs_from_nodes(const Robot& robot, const ResolvedConditions& rc, const FkOutputs& outputs,
-                        const std::vector<NodeRecord>& nodes, FkSolution* sol);
+                        std::vector<NodeRecord>& nodes, FkSolution* sol);
 
 /// Integrates at sol->x recording the nodes, then the outputs (one extra integration).
 void record_outputs(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
@@ -514,7 +512,8 @@ void record_outputs(const Robot& robot, Workspace& ws, const ResolvedConditions&
 }
 
 void outputs_from_nodes(const Robot& robot, const ResolvedConditions& rc, const FkOutputs& outputs,
-                        const std::vector<NodeRecord>& nodes, FkSolution* sol) {
+                        std::vector<NodeRecord>& nodes, FkSolution* sol) {
+  complete_nodes(robot, &nodes);
   const int n = robot.num_segments();
   if (outputs.assumption3) {
     double worst = 0;
