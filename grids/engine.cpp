@@ -429,6 +429,16 @@ void Engine::store_compliance(Worker& w, const Robot& robot, std::size_t design,
   out->columns[C.min_eig].f64[j] = cm.stability.min_stiffness_eigenvalue;
 }
 
+namespace {
+/// The scaled shifted residual (|p(0)| / L, inf norm) above which an IK row's warm start
+/// begins at the cold guess plus the previous point's offset from its own cold guess
+/// (IkGuess::cold_offset_above). Measured on small_ik.yaml (15 mm between targets,
+/// shifted residual about 0.2): converged points from 11.5 to 8.3 integrations; the IK
+/// benchmark's grid (2 mm, about 0.03) keeps the shifted start (the offset one took 5.51
+/// integrations there against 5.16, and the cold guesses cost time).
+constexpr double kIkColdOffsetAbove = 0.1;
+}  // namespace
+
 void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   const std::vector<GridAxis>& axes = study_.axes;
   const std::size_t A = axes.size();
@@ -559,7 +569,12 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       }
     }
     have_guess = ok && study_.cold.warm_start;
-    if (have_guess) guess = sol.as_guess();
+    if (have_guess) {
+      guess = sol.as_guess();
+      // The row's warm start (issue 18): for a far next target, from its cold guess plus
+      // this point's offset from its own cold guess.
+      guess.cold_offset_above = kIkColdOffsetAbove;
+    }
 
     const bool need_loads = C.rod_force >= 0 || C.feasible >= 0 || C.manipulability >= 0;
     if ((C.compliance >= 0 || need_loads) && ok) {

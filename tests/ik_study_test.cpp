@@ -435,5 +435,63 @@ axes:
   }
 }
 
+// The row's warm start (issue 18; grids/engine.cpp, solve_ik_row): for a far next target,
+// from its cold guess plus the previous point's offset from its own cold guess. On
+// configs/studies/small_ik.yaml's grid (15 mm between targets, 18 of 162 unreachable) the
+// converged points cost 8.3 integrations on average (11.6 when every warm start began at
+// the previous solution, more than a cold solve's 8.6); the statuses and the converged
+// actuation are those of cold solves, and an unreachable target's closest pose is no
+// worse than the cold solve's.
+TEST(IkStudy, WarmRowsCostFewerIntegrationsThanColdAndAgreeWithIt) {
+  const std::string text = R"(
+kind: ik
+ik:
+  target: {position: [0mm, 0mm, 90mm]}
+  max_feed: 80mm
+axes:
+  - {param: tip_force, values: [0g, 20g]}
+  - {param: target_y, linspace: [-60mm, 60mm, 9]}
+  - {param: target_x, linspace: [-60mm, 60mm, 9]}
+outputs: {rod_displacements: true}
+)";
+  const Engine warm(load(text));
+  const Engine cold(load(text + "solver: {warm_start: false}\n"));
+  const auto a = run_rows(warm, Backend::tbb, 2);
+  const auto b = run_rows(cold, Backend::tbb, 2);
+  const std::size_t L = warm.study().row_length();
+  const int vi = warm.layout().index("integrations");
+  ASSERT_GE(vi, 0);
+  const int nr = warm.layout().values_per_point(warm.layout().index("rod_displacement"));
+  double sum_warm = 0, sum_cold = 0;
+  int converged = 0, unreachable = 0;
+  for (const auto& [row, r] : a) {
+    const RowResult& c = b.at(row);
+    for (std::size_t j = 0; j < L; ++j) {
+      const std::uint8_t s = status(warm, r, "status", j), sc = status(cold, c, "status", j);
+      if (sc == 0) {
+        ASSERT_EQ(s, 0) << "row " << row << " point " << j;
+        ++converged;
+        sum_warm += r.columns[vi].i32[j];
+        sum_cold += c.columns[vi].i32[j];
+        EXPECT_LE(*values(warm, r, "position_error", j), 1e-9);
+        for (int k = 0; k < nr; ++k) {
+          EXPECT_NEAR(values(warm, r, "rod_displacement", j)[k], values(cold, c, "rod_displacement", j)[k], 1e-9);
+        }
+        EXPECT_NEAR(*values(warm, r, "feed", j), *values(cold, c, "feed", j), 1e-8);
+        EXPECT_NEAR(*values(warm, r, "base_rotation", j), *values(cold, c, "base_rotation", j), 1e-6);
+      } else {
+        ++unreachable;
+        ASSERT_NE(s, 0) << "row " << row << " point " << j;
+        EXPECT_LE(*values(warm, r, "position_error", j), *values(cold, c, "position_error", j) + 1e-12);
+      }
+    }
+  }
+  EXPECT_EQ(converged, 144);
+  EXPECT_EQ(unreachable, 18);
+  // Main before the change: 11.6 per converged point (cold: 8.6).
+  EXPECT_LT(sum_warm / converged, 9.0);
+  EXPECT_LT(sum_warm, sum_cold);
+}
+
 }  // namespace
 }  // namespace vcmap::grid

@@ -867,6 +867,19 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
                  const IkOptions& o, IkSummary* sum, TipToBaseRun* run) {
   prob.set(rc, p_n, R_n);
   const double L = prob.length_scale();
+  // The cold guess (analytic, no integration, but not free under loads): the start of
+  // step 2, and of a far warm start (with the guess's offset from its own cold guess).
+  auto cold_z = [&](const ResolvedConditions& r, const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
+    std::vector<Eigen::Vector2d> mu;
+    double feed = 0;
+    if (!cold_guess(robot, r, p, R, &mu, &feed)) {
+      mu.assign(2, Eigen::Vector2d::Zero());
+      feed = std::max(0.0, p.z() - robot.flexible_length());
+    }
+    return prob.to_z(mu, std::clamp(feed, 0.0, o.max_feed));
+  };
+  Eigen::VectorXd zc;  // the cold guess of this target, once computed
+  Eigen::VectorXd* z_cold = &zc;
   // 1. Warm start.
   if (guess && guess->method == IkMethod::tip_to_base && static_cast<int>(guess->mu.size()) == 2) {
     sum->warm = true;
@@ -877,13 +890,25 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
       run->J = guess->jacobian;
       // Same orientation, loads and scheme: p(0) moves with the target (docs/model.md §5.1: the
       // equations do not depend on p), so the residual is known without integrating.
-      const bool known = guess->residual.size() == 5 && guess->solved_loads &&
-                         guess->solved_R == R_n && same_loads(*guess->solved_loads, rc) &&
-                         guess->solved_integrator == o.integrator &&
-                         guess->solved_steps == o.steps_per_region;
+      bool known = guess->residual.size() == 5 && guess->solved_loads &&
+                   guess->solved_R == R_n && same_loads(*guess->solved_loads, rc) &&
+                   guess->solved_integrator == o.integrator &&
+                   guess->solved_steps == o.steps_per_region;
       if (known) {
         run->r = guess->residual;
         run->r.head<3>() += (p_n - guess->solved_p) / L;
+      }
+      // A far target (the shifted residual above cold_offset_above): from the new target's
+      // cold guess plus the guess's offset from the cold guess of the target it solved.
+      if (known && inf_norm(run->r) > guess->cold_offset_above) {
+        const Eigen::VectorXd offset =
+            prob.to_z(guess->mu, guess->feed) - cold_z(*guess->solved_loads, guess->solved_p, guess->solved_R);
+        *z_cold = cold_z(rc, p_n, R_n);
+        if (offset.allFinite() && z_cold->allFinite()) {
+          run->z = *z_cold + offset;
+          prob.project(&run->z);
+          known = false;
+        }
       }
       const Eigen::VectorXd z0 = run->z;
       run->converged = broyden(prob, o, sum, run, known);
@@ -896,15 +921,9 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     if (o.plain_newton) return false;
   }
   // 2. Cold start from the unloaded arcs.
-  std::vector<Eigen::Vector2d> mu0;
-  double feed0 = 0;
-  if (!cold_guess(robot, rc, p_n, R_n, &mu0, &feed0)) {
-    mu0.assign(2, Eigen::Vector2d::Zero());
-    feed0 = std::max(0.0, p_n.z() - robot.flexible_length());
-  }
-  feed0 = std::clamp(feed0, 0.0, o.max_feed);
+  if (z_cold->size() != 5) *z_cold = cold_z(rc, p_n, R_n);
   TipToBaseRun cold;
-  cold.z = prob.to_z(mu0, feed0);
+  cold.z = *z_cold;
   if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == numerics::LmEnd::converged) {
     *run = cold;
     return true;
@@ -920,7 +939,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   const ResolvedConditions unloaded = scaled_loads(rc, 0.0);
   const bool loaded = has_loads(rc);
   TipToBaseRun c0;
-  c0.z = prob.to_z(mu0, feed0);
+  c0.z = *z_cold;
   bool ok = false;
   if (loaded) {
     prob.set(unloaded, p_n, R_n);

@@ -96,6 +96,12 @@ struct IkGuess {
   Integrator solved_integrator = Integrator::rk4;
   int solved_steps = 0;
   FkGuess fk;  ///< FK unknowns at the guess (damped_least_squares, refine, FK checks)
+  /// tip_to_base: when the guess's shifted residual (scaled, inf norm; known residuals
+  /// only) exceeds this, start from the new target's cold guess plus the guess's offset
+  /// from the cold guess of the target it solved (two cold guesses and one integration)
+  /// instead of from the guess's unknowns. For targets far apart (a grid row), where
+  /// the cold guess's error varies more slowly than the solution; inf = never.
+  double cold_offset_above = std::numeric_limits<double>::infinity();
 };
 
 /// Result of solve_ik. The actuation is that of the closest pose found when not ok().
