@@ -166,7 +166,7 @@ template <Integrator kMethod>
 /// forwarding stalls: perf showed the hottest instructions to be those loads), and the
 /// stores through the state pointers may alias the parameters, which are then reloaded.
 /// The same operations in the same order: bit-identical results. One scalar integration
-/// 4.96 -> 4.1 us (README, Performance). The dual steps are not flattened: their code grew
+/// 4.96 -> 4.45 us (README, Performance). The dual steps are not flattened: their code grew
 /// and BM_fk_cold was 30 % slower.
 template <class T, class H>
 inline void step(Integrator method, const RegionParams<T>& P, const H& h, State<T>* y,
