@@ -144,7 +144,7 @@ class MpiRunCli : public ::testing::Test {
     EXPECT_EQ(cmp.rfind("equal", 0), 0u) << cmp;
     return r;
   }
-  /// Reference, then `ranks` ranks of cli_long.yaml (plus `extra` flags) until `percent`
+  /// Reference, then `ranks` ranks of cli_long_mpi.yaml (plus `extra` flags) until `percent`
   /// progress; the job and the pids of its ranks.
   std::pair<Child, std::vector<pid_t>> start_long(int ranks, double percent, const std::vector<std::string>& extra = {}) {
     std::vector<std::string> ref = {"run", study_, "-o", "ref.h5", "-q"};
@@ -190,7 +190,7 @@ class MpiRunCli : public ::testing::Test {
         << r.err;
   }
   fs::path dir_;
-  const std::string study_ = kTestStudies + "cli_long.yaml";
+  const std::string study_ = kTestStudies + "cli_long_mpi.yaml";
 };
 
 TEST_F(MpiRunCli, TwoAndThreeRanksEqualASingleProcessRun) {
@@ -217,7 +217,7 @@ TEST_F(MpiRunCli, IkStudyOnTwoRanksEqualsASingleProcessRun) {
 }
 
 TEST_F(MpiRunCli, KilledRunIsResumedWithAnotherRankCount) {
-  const std::string study = kTestStudies + "cli_long.yaml";
+  const std::string study = kTestStudies + "cli_long_mpi.yaml";
   ASSERT_EQ(run(0, {"run", study, "-o", "ref.h5", "-q"}, dir_).code, 0);
 
   const Child c = spawn(2, {"run", study, "-o", "out.h5", "--threads", "1", "--flush-interval", "0.05",
@@ -245,7 +245,7 @@ TEST_F(MpiRunCli, KilledRunIsResumedWithAnotherRankCount) {
 }
 
 TEST_F(MpiRunCli, KilledMpiRunIsResumedBySingleProcess) {
-  const std::string study = kTestStudies + "cli_long.yaml";
+  const std::string study = kTestStudies + "cli_long_mpi.yaml";
   ASSERT_EQ(run(0, {"run", study, "-o", "ref.h5", "-q"}, dir_).code, 0);
   const Child c = spawn(3, {"run", study, "-o", "out.h5", "--threads", "1", "--flush-interval", "0.05",
                             "--progress-interval", "0.02", "--distribution", "static"},
