@@ -183,6 +183,8 @@ struct Engine::Worker {
   /// IK buffers of the current design (IK studies).
   std::optional<IkWorkspace> iws;
   std::size_t iws_design = kNone;
+  /// The run's shared chain of row starts (nullptr: compute_row, no cache).
+  detail::RowStarts* starts = nullptr;
 };
 
 namespace {
@@ -622,6 +624,114 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   }
 }
 
+FkSolution Engine::solve_fk_point(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                                  const FkGuess* guess, int* iterations, int* integrations) const {
+  static const FkOutputs kNoOutputs{};
+  auto attempt = [&](const ResolvedConditions& r, const FkGuess* g, const FkOutputs& o) {
+    FkSolution s = solve_fk_resolved(robot, ws, r, g, study_.solver, o);
+    *iterations += s.summary.iterations;
+    *integrations += s.summary.integrations;
+    return s;
+  };
+  FkSolution sol;
+  bool ok = false;
+  if (guess) {
+    sol = attempt(rc, guess, fk_outputs_);
+    ok = sol.summary.ok();
+  }
+  if (!ok) {
+    sol = attempt(rc, nullptr, fk_outputs_);
+    ok = sol.summary.ok();
+  }
+  for (std::size_t c = 0; !ok && c < study_.cold.continuation.size(); ++c) {
+    const int stages = study_.cold.continuation[c];
+    FkGuess g;
+    bool have = false;
+    for (int k = 1; k <= stages; ++k) {
+      const bool last = k == stages;
+      sol = attempt(last ? rc : ramped(rc, static_cast<double>(k) / stages), have ? &g : nullptr,
+                    last ? fk_outputs_ : kNoOutputs);
+      if (!sol.summary.ok()) break;
+      if (!last) {
+        g = sol.as_guess();
+        have = true;
+      }
+    }
+    ok = sol.summary.ok();
+  }
+  return sol;
+}
+
+bool Engine::refresh_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                              FkSolution* sol, int* integrations) const {
+  const FkOptions jopt = newton_jacobian_options(study_.solver);
+  Eigen::MatrixXd J;
+  ++*integrations;
+  if (!exact_jacobian(robot, ws, rc, jopt, sol->x, &J)) return false;
+  sol->jacobian = std::move(J);
+  sol->jacobian_exact = jopt.steps_per_region == study_.solver.steps_per_region;
+  return true;
+}
+
+bool Engine::chains_along(std::size_t axis) const {
+  const std::size_t A = study_.axes.size();
+  return study_.kind == StudyKind::fk && study_.cold.warm_start && axis + 1 < A &&
+         study_.axes[axis].size() >= 2 &&
+         std::find(design_axes_.begin(), design_axes_.end(), static_cast<int>(axis)) == design_axes_.end();
+}
+
+bool Engine::first_of_last_outer(std::size_t row) const {
+  const std::size_t A = study_.axes.size();
+  return A < 2 || row % study_.axes[A - 2].size() == 0;
+}
+
+std::optional<std::size_t> Engine::row_start_parent(std::size_t row) const {
+  // Rows are C-ordered over the outer axes: row - 1 is the previous index of the last
+  // outer axis, row - n that of the one before it (n = the last outer axis's size).
+  const std::size_t A = study_.axes.size();
+  constexpr std::size_t K = detail::RowStarts::kLength;
+  if (A < 2 || !chains_along(A - 2)) return std::nullopt;
+  const std::size_t n = study_.axes[A - 2].size();
+  if ((row % n) % K != 0) return row - 1;
+  if (A >= 3 && chains_along(A - 3) && ((row / n) % study_.axes[A - 3].size()) % K != 0) return row - n;
+  return std::nullopt;
+}
+
+std::optional<FkGuess> Engine::row_start_guess(std::size_t row, Worker& w) const {
+  const std::optional<std::size_t> parent = row_start_parent(row);
+  if (!parent) return std::nullopt;
+  std::optional<FkGuess> g;
+  if (w.starts && w.starts->find(*parent, &g)) return g;
+  g = row_start(*parent, w);
+  if (w.starts) w.starts->put(*parent, first_of_last_outer(*parent), g);
+  return g;
+}
+
+std::optional<FkGuess> Engine::row_start(std::size_t row, Worker& w) const {
+  const std::optional<FkGuess> g = row_start_guess(row, w);
+  const std::size_t A = study_.axes.size();
+  w.idx.assign(A, 0);
+  unravel(row, study_.axes, A - 1, &w.idx);
+  std::size_t design = 0;
+  const Robot* robot = point_robot(w, &design);
+  if (robot == nullptr) return std::nullopt;
+  if (w.ws_design != design) {
+    shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
+    w.ws_design = design;
+  }
+  Conditions cond = study_.conditions;
+  apply_conditions(*robot, w.idx, &cond);
+  ResolvedConditions rc;
+  std::string err;
+  if (!resolve_conditions(*robot, cond, &rc, &err)) return std::nullopt;
+  int iterations = 0, integrations = 0;
+  FkSolution sol = solve_fk_point(*robot, w.ws, rc, g ? &*g : nullptr, &iterations, &integrations);
+  if (!sol.summary.ok()) return std::nullopt;
+  // As the row does at its first point: a chained start gets a fresh Jacobian.
+  if (g && study_.cold.warm_start) refresh_jacobian(*robot, w.ws, rc, &sol, &integrations);
+  return sol.as_guess();
+}
+
 void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   if (study_.kind == StudyKind::ik) {
     solve_ik_row(row, w, out);
@@ -638,8 +748,6 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   const FkOptions& opt = study_.solver;
   out->reset(layout_);
   out->row = row;
-  w.idx.assign(A, 0);
-  unravel(row, axes, A - 1, &w.idx);
 
   auto f64 = [&](int var, std::size_t j) { return out->columns[var].f64.data() + j * C.vpp[var]; };
   auto put3 = [&](int var, std::size_t j, const Eigen::Vector3d& v) {
@@ -654,20 +762,18 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
   auto put1 = [&](int var, std::size_t j, double v) {
     if (var >= 0) *f64(var, j) = v;
   };
-  static const FkOutputs kNoOutputs{};
-
+  // The first point starts from the previous row's first point (detail::RowStarts).
+  std::optional<FkGuess> start = row_start_guess(row, w);
   FkGuess guess;
-  bool have_guess = false;
+  bool have_guess = start.has_value();
+  if (have_guess) guess = std::move(*start);
   std::size_t prev_design = kNone;
   detail::RowPredictor pred;
   detail::JacobianDrift drift;
   const std::vector<double>& row_values = axes[A - 1].values[0];
   auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
-  // The coarse AD Jacobian of the drift's refreshes (the LM's own Jacobian grid).
-  FkOptions jopt = opt;
-  if (opt.jacobian_steps_per_region > 0 && opt.jacobian_steps_per_region < opt.steps_per_region) {
-    jopt.steps_per_region = opt.jacobian_steps_per_region;
-  }
+  w.idx.assign(A, 0);
+  unravel(row, axes, A - 1, &w.idx);
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
@@ -680,6 +786,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       pred.reset();
       drift.reset();
       mark_infeasible(C, out, j);
+      if (j == 0 && w.starts) w.starts->put(row, first_of_last_outer(row), std::nullopt);
     };
 
     // The robot of this point (a design combination) and its scales in the workspace.
@@ -693,7 +800,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
       w.ws_design = design;
     }
-    if (design != prev_design && have_guess) {
+    if (design != prev_design && have_guess && j > 0) {
       // The guess's residual belongs to another robot: keep only x and the Jacobian.
       guess.solved_for.reset();
       guess.residual.resize(0);
@@ -713,64 +820,35 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       continue;
     }
 
-    // Warm start from the previous point; else cold, then continuation.
+    // Warm start from the previous point (at j = 0: the previous row's first point); else
+    // cold, then continuation.
     int iterations = 0, integrations = 0;
     const bool chained = have_guess;
-    auto attempt = [&](const ResolvedConditions& r, const FkGuess* g, const FkOutputs& o) {
-      FkSolution s = solve_fk_resolved(*robot, w.ws, r, g, opt, o);
-      iterations += s.summary.iterations;
-      integrations += s.summary.integrations;
-      return s;
-    };
-    FkSolution sol;
-    bool ok = false;
-    if (have_guess) {
-      // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual
-      // is then unknown, in place of the previous point's.
-      if (pred.wanted() && pred.predict(row_value(j), &guess.x)) {
-        guess.solved_for.reset();
-        guess.residual.resize(0);
-      }
-      sol = attempt(rc, &guess, fk_outputs_);
-      ok = sol.summary.ok();
+    // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual is
+    // then unknown, in place of the previous point's.
+    if (have_guess && pred.wanted() && pred.predict(row_value(j), &guess.x)) {
+      guess.solved_for.reset();
+      guess.residual.resize(0);
     }
-    if (!ok) {
-      sol = attempt(rc, nullptr, fk_outputs_);
-      ok = sol.summary.ok();
-    }
-    for (std::size_t c = 0; !ok && c < study_.cold.continuation.size(); ++c) {
-      const int stages = study_.cold.continuation[c];
-      FkGuess g;
-      bool have = false;
-      for (int k = 1; k <= stages; ++k) {
-        const bool last = k == stages;
-        sol = attempt(last ? rc : ramped(rc, static_cast<double>(k) / stages), have ? &g : nullptr,
-                      last ? fk_outputs_ : kNoOutputs);
-        if (!sol.summary.ok()) break;
-        if (!last) {
-          g = sol.as_guess();
-          have = true;
-        }
-      }
-      ok = sol.summary.ok();
-    }
+    FkSolution sol = solve_fk_point(*robot, w.ws, rc, have_guess ? &guess : nullptr, &iterations,
+                                    &integrations);
+    const bool ok = sol.summary.ok();
 
     // The carried Jacobian (engine_internal.hpp, JacobianDrift): the chain's first point
-    // gives the first clean one (the LM's); a chained point that needed kRefreshAfter or
-    // more integrations a fresh coarse AD Jacobian (one dual integration, counted).
+    // gives the first clean one (the LM's after a cold solve, a fresh coarse AD Jacobian
+    // at a row start chained from the previous row); a chained point that needed
+    // kRefreshAfter or more integrations a fresh one too (one dual integration, counted).
     constexpr int kRefreshAfter = 3;
     if (ok && study_.cold.warm_start) {
       if (!drift.have_clean()) {
+        if (j == 0 && chained) refresh_jacobian(*robot, w.ws, rc, &sol, &integrations);
         if (sol.jacobian.rows() == sol.x.size()) drift.clean(row_value(j), sol.jacobian);
       } else if (chained && integrations >= kRefreshAfter) {
-        Eigen::MatrixXd J;
-        ++integrations;
-        if (exact_jacobian(*robot, w.ws, rc, jopt, sol.x, &J)) {
-          sol.jacobian = J;
-          sol.jacobian_exact = jopt.steps_per_region == opt.steps_per_region;
-          drift.clean(row_value(j), J);
-        }
+        if (refresh_jacobian(*robot, w.ws, rc, &sol, &integrations)) drift.clean(row_value(j), sol.jacobian);
       }
+    }
+    if (j == 0 && w.starts) {
+      w.starts->put(row, first_of_last_outer(row), ok ? std::optional<FkGuess>(sol.as_guess()) : std::nullopt);
     }
 
     const SolveStatus status = sol.summary.status;
@@ -923,9 +1001,12 @@ RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSo
   auto stopping = [&] {
     return halt.load(std::memory_order_relaxed) || (stop && stop->load(std::memory_order_relaxed));
   };
+  // The chain of row starts (detail::RowStarts), shared by the workers.
+  detail::RowStarts starts(4 * static_cast<std::size_t>(threads) + 16);
   auto do_row = [&](std::size_t r, Worker& w) {
     if (stopping()) return;
     try {
+      w.starts = &starts;
       std::unique_ptr<RowResult> res = pool.take();
       solve_row(r, w, res.get());
       if (options.encode) options.encode(*res);

@@ -166,6 +166,29 @@ class Engine {
 
  private:
   void solve_row(std::size_t row, Worker& w, RowResult* out) const;
+  /// One FK point: warm from *guess (nullptr: cold), cold after a failed warm solve, then
+  /// the study's continuation stages; *iterations and *integrations accumulate.
+  FkSolution solve_fk_point(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                            const FkGuess* guess, int* iterations, int* integrations) const;
+  /// Replaces sol->jacobian by a coarse AD Jacobian at sol->x (the LM's Jacobian grid):
+  /// one dual integration, counted in *integrations. False (sol untouched) if it failed.
+  bool refresh_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                        FkSolution* sol, int* integrations) const;
+  /// Whether row starts chain along outer axis `axis` (detail::RowStarts): a warm-started
+  /// FK study, an outer axis of two or more values that sets no design parameter.
+  bool chains_along(std::size_t axis) const;
+  /// The row whose first point the first point of `row` starts from: the previous index
+  /// of the last outer axis, or at that axis's chain heads the previous index of the
+  /// outer axis before it; nullopt for a cold start.
+  std::optional<std::size_t> row_start_parent(std::size_t row) const;
+  /// Whether `row` is at index 0 of the last outer axis.
+  bool first_of_last_outer(std::size_t row) const;
+  /// The guess of the first point of `row`: the converged first point of its parent row;
+  /// nullopt without a parent or after a failed parent start.
+  std::optional<FkGuess> row_start_guess(std::size_t row, Worker& w) const;
+  /// The first point of `row` solved from row_start_guess(row) (nullopt if it failed or is
+  /// invalid), with the refreshed Jacobian, as the row itself solves it.
+  std::optional<FkGuess> row_start(std::size_t row, Worker& w) const;
   void solve_ik_row(std::size_t row, Worker& w, RowResult* out) const;
   /// Disk studies (grids/disk_rows.cpp): the VCM and the disk model at each point of the
   /// row, each disk solve warm-started from the last converged point of the row.

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <map>
+#include <mutex>
+#include <optional>
 #include <vector>
 
 #include "grids/engine.hpp"
@@ -162,6 +165,49 @@ class JacobianDrift {
   Eigen::MatrixXd J_, rate_;
   double p_ = 0;
   bool have_clean_ = false, have_rate_ = false;
+};
+
+
+/// The chain of row starts (issue 18, item 4). The first point of a row is the row's only
+/// cold solve (about 8 integrations and several AD Jacobians: 13 % of a 50-point row's
+/// time). Rows next to each other along the last outer axis (row r - 1 and r) start where
+/// their neighbour's first point converged: start(r) = solve(first point of r, from the
+/// guess start(r - 1)), cold at a chain head (every kLength-th index of that axis, and
+/// after a failed start). start(r) is a pure function of the study and r, whichever
+/// thread computes it and whether it came from this cache or was computed again, so the
+/// output stays bit-identical across thread counts, backends, ranks and resumed runs.
+/// The chain heads chain in turn along the outer axis before (Engine::row_start_parent).
+/// The cache is shared by the workers of one run; a start that is missing (evicted, or
+/// being computed by another thread) is computed again from its chain head, at most
+/// kLength - 1 warm solves.
+class RowStarts {
+ public:
+  static constexpr std::size_t kLength = 8;  ///< rows per chain, at most
+  explicit RowStarts(std::size_t capacity) : capacity_(std::max<std::size_t>(capacity, 4)) {}
+  /// True if the start of `row` is known; *g is then its guess (nullopt: it failed).
+  bool find(std::size_t row, std::optional<FkGuess>* g) const {
+    std::lock_guard<std::mutex> lock(m_);
+    for (const auto* m : {&rows_, &heads_}) {
+      auto it = m->find(row);
+      if (it == m->end()) continue;
+      *g = it->second;
+      return true;
+    }
+    return false;
+  }
+  /// Stores the start of `row`; `head`: a start that begins a chain along the last outer
+  /// axis (kept longer: the next head starts from it, many rows later).
+  void put(std::size_t row, bool head, const std::optional<FkGuess>& g) {
+    std::lock_guard<std::mutex> lock(m_);
+    auto& m = head ? heads_ : rows_;
+    m.insert_or_assign(row, g);
+    while (m.size() > capacity_) m.erase(m.begin());  // the oldest rows
+  }
+
+ private:
+  mutable std::mutex m_;
+  std::map<std::size_t, std::optional<FkGuess>> rows_, heads_;
+  std::size_t capacity_;
 };
 
 }  // namespace detail

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
@@ -91,6 +92,65 @@ TEST(GridEngine, ChainedRowsEqualColdSolvesAndAreCheaper) {
   }
   // Cold solves also evaluate AD Jacobians; the time ratio is in bench/bench_grid.cpp.
   EXPECT_LT(warm_integ, cold_integ) << "warm " << warm_integ << " cold " << cold_integ;
+}
+
+/// Outer axes of 2 x 10 values: chains of row starts along delta1 (heads at 0 and 8,
+/// RowStarts::kLength), the heads chained along tip_force.
+const char* kChainStudy = R"(
+conditions:
+  delta: [0deg, 30deg]
+  feed: 20mm
+outputs: {tip_rotation: true, shape: 5, cc: true, discrepancy: true}
+axes:
+  - {param: tip_force, values: [10g, 30g], direction: [0, 1, 0]}
+  - {param: theta2, linspace: [10deg, 100deg, 10]}
+  - {param: theta1, linspace: [0deg, 90deg, 6]}
+)";
+
+TEST(GridEngine, RowStartsChainAndStayBitIdenticalInAnyOrder) {
+  const Engine e(load(kChainStudy));
+  ASSERT_EQ(e.study().row_count(), 20u);
+  const auto ref = run_rows(e, Backend::tbb, 1);
+  ASSERT_EQ(ref.size(), 20u);
+  // Every row alone (no cache: its chain is computed again), in reverse order, and runs
+  // of a few rows (a resumed run) on both backends: the same bits.
+  for (std::size_t row : {19u, 13u, 9u, 8u, 7u, 1u, 0u}) {
+    RowResult single;
+    e.compute_row(row, &single);
+    EXPECT_TRUE(bitwise_equal(single, ref.at(row))) << "row " << row;
+  }
+  for (Backend b : {Backend::tbb, Backend::openmp}) {
+    std::vector<std::size_t> rows(20);
+    for (std::size_t r = 0; r < rows.size(); ++r) rows[r] = rows.size() - 1 - r;
+    std::map<std::size_t, RowResult> got;
+    std::mutex m;
+    EngineOptions o;
+    o.backend = b;
+    o.threads = 2;
+    e.run(rows, o, [&](const RowResult& r) {
+      std::lock_guard<std::mutex> lock(m);
+      got.emplace(r.row, r);
+    });
+    ASSERT_EQ(got.size(), 20u);
+    for (const auto& [row, r] : ref) EXPECT_TRUE(bitwise_equal(r, got.at(row))) << "row " << row;
+    got.clear();
+    e.run({17, 3, 12}, o, [&](const RowResult& r) {
+      std::lock_guard<std::mutex> lock(m);
+      got.emplace(r.row, r);
+    });
+    for (const auto& [row, r] : got) EXPECT_TRUE(bitwise_equal(r, ref.at(row))) << "row " << row;
+  }
+  // The chained starts equal cold solves and cost less than the cold one of their chain.
+  const Engine cold(load(std::string(kChainStudy) + "solver: {warm_start: false}\n"));
+  const auto c = run_rows(cold, Backend::tbb, 1);
+  const int tip = e.layout().index("tip_position");
+  const int integ = e.layout().index("integrations");
+  long chained = 0, heads = 0;
+  for (const auto& [row, r] : ref) {
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(r.columns[tip].f64[k], c.at(row).columns[tip].f64[k], 1e-9);
+    (row == 0 ? heads : chained) += r.columns[integ].i32[0];
+  }
+  EXPECT_LT(static_cast<double>(chained) / 19, 0.75 * heads) << "chained " << chained << " head " << heads;
 }
 
 TEST(GridEngine, PointsMatchDirectSolves) {

@@ -175,6 +175,14 @@ bool shooting_jacobian_ad(const Robot& robot, Workspace& /*ws*/, const ResolvedC
   }
 }
 
+FkOptions newton_jacobian_options(const FkOptions& opt) {
+  FkOptions j = opt;
+  if (opt.jacobian_steps_per_region > 0 && opt.jacobian_steps_per_region < opt.steps_per_region) {
+    j.steps_per_region = opt.jacobian_steps_per_region;
+  }
+  return j;
+}
+
 bool exact_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                     const FkOptions& opt, const Eigen::VectorXd& x, Eigen::MatrixXd* J) {
   Eigen::VectorXd r;
@@ -216,10 +224,7 @@ class ScaledProblem {
  public:
   ScaledProblem(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                 const FkOptions& opt, SolveSummary* sum)
-      : robot_(robot), ws_(ws), rc_(rc), opt_(opt), jopt_(opt), sum_(sum) {
-    if (opt.jacobian_steps_per_region > 0 && opt.jacobian_steps_per_region < opt.steps_per_region) {
-      jopt_.steps_per_region = opt.jacobian_steps_per_region;
-    }
+      : robot_(robot), ws_(ws), rc_(rc), opt_(opt), jopt_(newton_jacobian_options(opt)), sum_(sum) {
     trial_rings_.resize(robot.num_segments());
   }
 

@@ -152,6 +152,11 @@ bool shooting_jacobian_ad(const Robot& robot, Workspace& ws, const ResolvedCondi
                           const FkOptions& opt, const Eigen::VectorXd& x, Eigen::VectorXd* r,
                           Eigen::MatrixXd* J, Pose* tip, Eigen::MatrixXd* dtip_dx);
 
+/// The options of the solver's Newton Jacobian: `opt` with steps_per_region set to
+/// jacobian_steps_per_region where that grid is coarser. exact_jacobian() with them gives
+/// the Jacobian the LM uses (inexact by O(h^4) when coarser).
+FkOptions newton_jacobian_options(const FkOptions& opt);
+
 /// Exact dr/dx (SI) at `x` by AD at the full step count (for stiffness and checks).
 bool exact_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                     const FkOptions& opt, const Eigen::VectorXd& x, Eigen::MatrixXd* J);
