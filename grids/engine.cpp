@@ -838,7 +838,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     // gives the first clean one (the LM's after a cold solve, a fresh coarse AD Jacobian
     // at a row start chained from the previous row); a chained point that needed
     // kRefreshAfter or more integrations a fresh one too (one dual integration, counted).
-    constexpr int kRefreshAfter = 3;
+    constexpr int kRefreshAfter = 4;
     if (ok && study_.cold.warm_start) {
       if (!drift.have_clean()) {
         if (j == 0 && chained) refresh_jacobian(*robot, w.ws, rc, &sol, &integrations);

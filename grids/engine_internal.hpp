@@ -2,6 +2,7 @@
 // grids/disk_rows.cpp); not part of the engine's interface.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -38,96 +39,119 @@ inline void unravel(std::size_t flat, const std::vector<GridAxis>& axes, std::si
   }
 }
 
-/// The predictor of a warm-started FK row (issue 18, item 2). A warm solve starts with
-/// Broyden's step from the previous point's unknowns and its shifted residual (no
+/// The predictor of a warm-started FK row (issue 18, items 2 and 4). A warm solve starts
+/// with Broyden's step from the previous point's unknowns and its shifted residual (no
 /// integration): the tangent predictor dx = -B^-1 dr. Where the solution is linear in the
 /// row parameter (an actuation row without loads) that step is exact and the point costs
 /// one integration. Elsewhere its error is that of B, a Broyden-updated Jacobian, and the
 /// corrector (Broyden) then took 5-7 integrations per point on the default study's loaded
 /// rows. So once a point of the chain needed more than one integration, every later point
-/// of the chain starts instead from the Lagrange polynomial through the last (up to
-/// kOrder + 1) pushed unknowns, in the row parameter's values (uneven spacing allowed),
-/// at least kMinOrder + 1 of them, plus the error of the previous prediction (the pushed
-/// unknowns minus what was predicted for them): the truncation error of the extrapolation
-/// varies slowly along the row, so the feedback removes most of it. The engine pushes
-/// denoised unknowns (one quasi-Newton step from the converged point, no integration):
-/// the extrapolation amplifies the converged residual's noise about 60-fold.
-/// Measured on configs/studies/default.yaml (README, Performance): order 6 with the
-/// feedback was better than 5, 4 or 3 with or without it; the predictor staying on after
-/// a one-integration point better than turning it off (that point's successor then took
-/// 5-7 integrations from the tangent step). Everything is within the row, so results stay
-/// bit-identical across thread counts.
+/// of the chain starts instead from a polynomial in the row parameter fitted to the last
+/// (up to kWindow) pushed unknowns: degree min(kDegree, points - 1), so the exact
+/// interpolant while the chain is short (uneven spacing allowed) and a least-squares fit
+/// over the window once it is longer. The engine pushes denoised unknowns (one
+/// quasi-Newton step from the converged point, no integration); what is left of their
+/// noise (about 2e-10 in the scaled residual) limits the prediction: interpolation of
+/// degree 6 through 7 points amplifies it about 127-fold, and its predicted points
+/// converged at once on only 29 % of a 20 g row's points, against 96 % on noise-free
+/// unknowns (points solved to 1e-14). The least-squares fit smooths it. Measured (README,
+/// Performance): degree 8 over 14 points without error feedback was better than degree 6,
+/// 7, 9 or 10, windows of 7 to 24 points, weights decaying into the past, and the previous
+/// prediction's error fed back; integrations per point 2.05 -> 1.75 on 20 g rows, 1.98 ->
+/// 1.89 on the default study. The fit's weights depend only on the parameter values:
+/// computed in a Legendre basis on the window (well conditioned), and reused while the
+/// window's normalised nodes repeat (even spacing). Everything is within the row, so
+/// results stay bit-identical across thread counts.
 class RowPredictor {
  public:
+  static constexpr int kDegree = 8, kWindow = 14, kMinOrder = 1;
+
   /// Forgets the chain (a failed or invalid point, another design).
   void reset() {
     n_ = 0;
     want_ = false;
-    have_err_ = have_pred_ = false;
+    memo_m_ = 0;
   }
   /// False while the tangent step of the warm start (Broyden's first step from the shifted
   /// residual, no integration) has needed no correction in this chain: then it is exact
   /// (e.g. an actuation row without loads) and better than any extrapolation.
   bool wanted() const { return want_; }
-  /// Appends the unknowns x at row parameter p, whose solve took `integrations`; if the
-  /// last predict() was for p, its error x - prediction feeds the next prediction.
+  /// Appends the unknowns x at row parameter p, whose solve took `integrations`.
   void push(double p, const Eigen::VectorXd& x, int integrations) {
     want_ = want_ || integrations > 1;
-    have_err_ = have_pred_ && pred_p_ == p && pred_.size() == x.size();
-    if (have_err_) err_ = x - pred_;
-    have_pred_ = false;
-    for (int k = kMax - 1; k > 0; --k) {
+    for (int k = kWindow - 1; k > 0; --k) {
       p_[k] = p_[k - 1];
       x_[k].swap(x_[k - 1]);
     }
     p_[0] = p;
     x_[0] = x;
-    n_ = std::min(n_ + 1, kMax);
+    n_ = std::min(n_ + 1, kWindow);
   }
   /// Sets *x to the prediction at row parameter p; false (x untouched) with fewer than
   /// kMinOrder + 1 points, two equal parameter values among them, or a non-finite result.
   bool predict(double p, Eigen::VectorXd* x) {
-    Eigen::VectorXd r;
-    if (!lagrange(p, &r)) return false;
-    pred_ = r;
-    pred_p_ = p;
-    have_pred_ = true;
-    if (have_err_ && err_.size() == r.size()) r += err_;
+    if (n_ < kMinOrder + 1 || !weights(p)) return false;
+    Eigen::VectorXd r = w_[0] * x_[0];
+    for (int a = 1; a < n_; ++a) r += w_[a] * x_[a];
     if (!r.allFinite()) return false;
     *x = r;
     return true;
   }
-
-  static constexpr int kOrder = 6, kMinOrder = 1;
 
  private:
-  bool lagrange(double p, Eigen::VectorXd* x) const {
-    const int m = std::min(kOrder, n_ - 1);
-    if (m < kMinOrder) return false;
-    Eigen::VectorXd r = Eigen::VectorXd::Zero(x_[0].size());
-    for (int a = 0; a <= m; ++a) {
-      double w = 1;
-      for (int b = 0; b <= m; ++b) {
-        if (b == a) continue;
-        const double d = p_[a] - p_[b];
-        if (!(d != 0) || !std::isfinite(d)) return false;
-        w *= (p - p_[b]) / d;
+  /// w_[0 .. n_) such that the prediction at p is sum w_a x_a.
+  bool weights(double p) {
+    const int m = n_;
+    const double newest = p_[0], oldest = p_[m - 1];
+    const double span = newest - oldest;
+    if (!std::isfinite(p) || !std::isfinite(span) || !(span != 0)) return false;
+    for (int a = 0; a < m; ++a) {
+      for (int b = a + 1; b < m; ++b) {
+        if (!(p_[a] != p_[b]) || !std::isfinite(p_[a])) return false;
       }
-      r += w * x_[a];
     }
-    if (!r.allFinite()) return false;
-    *x = r;
+    // Nodes on [-1, 1] (oldest -1, newest +1) and the target beyond.
+    auto node = [&](double q) { return (2 * q - newest - oldest) / span; };
+    double t[kWindow + 1];
+    for (int a = 0; a < m; ++a) t[a] = node(p_[a]);
+    t[m] = node(p);
+    if (memo_m_ == m) {
+      bool same = true;
+      for (int a = 0; a <= m && same; ++a) same = std::abs(t[a] - memo_t_[a]) <= 1e-14;
+      if (same) return true;  // w_ still holds them
+    }
+    const int d = std::min(kDegree, m - 1);
+    using Basis = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kDegree + 1, 1>;
+    auto legendre = [d](double tt) {
+      Basis v(d + 1);
+      v[0] = 1;
+      if (d >= 1) v[1] = tt;
+      for (int k = 1; k < d; ++k) v[k + 1] = ((2 * k + 1) * tt * v[k] - k * v[k - 1]) / (k + 1);
+      return v;
+    };
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kWindow, kDegree + 1> A(m, d + 1);
+    for (int a = 0; a < m; ++a) A.row(a) = legendre(t[a]).transpose();
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kDegree + 1, kDegree + 1> G =
+        A.transpose() * A;
+    const Basis c = G.ldlt().solve(legendre(t[m]));
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kWindow, 1> w = A * c;
+    if (!w.allFinite()) {
+      memo_m_ = 0;
+      return false;
+    }
+    for (int a = 0; a < m; ++a) w_[a] = w[a];
+    for (int a = 0; a <= m; ++a) memo_t_[a] = t[a];
+    memo_m_ = m;
     return true;
   }
 
-  static constexpr int kMax = kOrder + 1;
   int n_ = 0;
   bool want_ = false;
-  double p_[kMax] = {};
-  Eigen::VectorXd x_[kMax];
-  Eigen::VectorXd pred_, err_;  ///< the last prediction (without feedback) and its error
-  double pred_p_ = 0;
-  bool have_pred_ = false, have_err_ = false;
+  double p_[kWindow] = {};
+  Eigen::VectorXd x_[kWindow];
+  double w_[kWindow] = {};          ///< the last weights
+  double memo_t_[kWindow + 1] = {};  ///< their nodes and target
+  int memo_m_ = 0;                   ///< their point count (0: none)
 };
 
 /// The Jacobian carried along a warm-started FK row (issue 18, item 2). The solver's

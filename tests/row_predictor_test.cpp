@@ -1,6 +1,6 @@
-// The predictor of warm-started FK rows (grids/engine_internal.hpp, issue 18 item 2): the
-// Lagrange extrapolation is exact for polynomials of its order on uneven spacing and
-// refuses degenerate input, its error feedback removes a constant truncation error, the
+// The predictor of warm-started FK rows (grids/engine_internal.hpp, issue 18 items 2, 4):
+// the polynomial fit is exact for polynomials of its degree on uneven spacing, amplifies
+// noise less than the interpolation it replaced and refuses degenerate input, the
 // carried Jacobian's drift is exact for a linear J(p); predicted rows equal cold solves
 // within the solver tolerance, stay bit-identical across thread counts and backends, and
 // need fewer integrations than the tangent step alone.
@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "grids/engine.hpp"
 #include "grids/engine_internal.hpp"
@@ -33,20 +34,31 @@ Eigen::VectorXd poly(double p, int deg) {
   return x;
 }
 
-TEST(RowPredictor, ExactForPolynomialsOfItsOrderOnUnevenSpacing) {
-  const double ps[] = {0.0, 0.1, 0.25, 0.3, 0.45, 0.6, 0.62};
-  static_assert(RowPredictor::kOrder + 1 <= 7);
-  RowPredictor pr;
-  for (double p : ps) pr.push(p, poly(p, RowPredictor::kOrder), 2);
+TEST(RowPredictor, ExactForPolynomialsOfItsDegreeOnUnevenSpacing) {
+  // A full window of unevenly spaced points: the least-squares fit of degree kDegree
+  // reproduces a polynomial of that degree, not one of a degree more (the test can fail).
+  constexpr int D = RowPredictor::kDegree;
+  std::vector<double> ps;
+  for (int k = 0; k < RowPredictor::kWindow + 3; ++k) ps.push_back(0.05 * k + 0.013 * std::sin(3.0 * k));
+  const double at = ps.back() + 0.06;
+  RowPredictor pr, hi;
+  for (double p : ps) pr.push(p, poly(p, D), 2), hi.push(p, poly(p, D + 1), 2);
   Eigen::VectorXd x;
-  ASSERT_TRUE(pr.predict(0.7, &x));
-  const Eigen::VectorXd want = poly(0.7, RowPredictor::kOrder);
-  EXPECT_LT((x - want).cwiseAbs().maxCoeff(), 1e-11 * want.cwiseAbs().maxCoeff());
-  // A polynomial of one degree more is not reproduced (the test can fail).
-  RowPredictor hi;
-  for (double p : ps) hi.push(p, poly(p, RowPredictor::kOrder + 1), 2);
-  ASSERT_TRUE(hi.predict(0.7, &x));
-  EXPECT_GT((x - poly(0.7, RowPredictor::kOrder + 1)).cwiseAbs().maxCoeff(), 1e-6);
+  ASSERT_TRUE(pr.predict(at, &x));
+  const Eigen::VectorXd want = poly(at, D);
+  EXPECT_LT((x - want).cwiseAbs().maxCoeff(), 1e-9 * want.cwiseAbs().maxCoeff());
+  ASSERT_TRUE(hi.predict(at, &x));
+  EXPECT_GT((x - poly(at, D + 1)).cwiseAbs().maxCoeff(), 1e-6);
+  // The same from the reused weights of an evenly spaced window: pushes at p = k h.
+  RowPredictor even;
+  const double h = 0.04;
+  for (int k = 0; k < RowPredictor::kWindow + 4; ++k) {
+    if (k > RowPredictor::kWindow) {
+      ASSERT_TRUE(even.predict(k * h, &x));
+      EXPECT_LT((x - poly(k * h, D)).cwiseAbs().maxCoeff(), 1e-9 * poly(k * h, D).cwiseAbs().maxCoeff()) << k;
+    }
+    even.push(k * h, poly(k * h, D), 2);
+  }
 }
 
 TEST(RowPredictor, UsesTheLowerOrderWhileTheChainIsShort) {
@@ -65,27 +77,26 @@ TEST(RowPredictor, UsesTheLowerOrderWhileTheChainIsShort) {
   EXPECT_LT((x - poly(0.9, 2)).cwiseAbs().maxCoeff(), 1e-12);
 }
 
-TEST(RowPredictor, ErrorFeedbackRemovesAConstantTruncationError) {
-  // On even spacing, the error of the order-k extrapolation of a polynomial of degree
-  // k + 1 is the same at every point: the feedback of the previous error cancels it.
-  constexpr int deg = RowPredictor::kOrder + 1;
+TEST(RowPredictor, TheFitAmplifiesNoiseLessThanInterpolation) {
+  // The prediction is sum w_a x_a: pushing a unit value at one point and zeros elsewhere
+  // gives that point's weight. On an even window the one-step extrapolation of degree 8
+  // over 14 points has sum |w_a| = 62.7 (numpy, Legendre least squares), against 127 for
+  // the interpolation of degree 6 through 7 points and 511 for degree 8 through 9; the
+  // weights sum to 1 (constants are reproduced).
+  constexpr int m = RowPredictor::kWindow;
   const double h = 0.1;
-  RowPredictor pr;
-  for (int k = 0; k <= RowPredictor::kOrder; ++k) pr.push(k * h, poly(k * h, deg), 2);
-  Eigen::VectorXd x;
-  double p = (RowPredictor::kOrder + 1) * h;
-  ASSERT_TRUE(pr.predict(p, &x));
-  const double plain = (x - poly(p, deg)).cwiseAbs().maxCoeff();
-  EXPECT_GT(plain, 1e-6);  // the plain extrapolation is off
-  pr.push(p, poly(p, deg), 2);
-  p += h;
-  ASSERT_TRUE(pr.predict(p, &x));
-  EXPECT_LT((x - poly(p, deg)).cwiseAbs().maxCoeff(), 1e-6 * plain);
-  // Without a prediction for the pushed point, there is no feedback.
-  RowPredictor nofb;
-  for (int k = 0; k <= RowPredictor::kOrder + 1; ++k) nofb.push(k * h, poly(k * h, deg), 2);
-  ASSERT_TRUE(nofb.predict(p, &x));
-  EXPECT_NEAR((x - poly(p, deg)).cwiseAbs().maxCoeff(), plain, 1e-6 * plain);
+  double sum = 0, abs_sum = 0;
+  for (int a = 0; a < m; ++a) {
+    RowPredictor pr;
+    for (int k = 0; k < m; ++k) pr.push(k * h, Eigen::VectorXd::Constant(2, k == a ? 1.0 : 0.0), 2);
+    Eigen::VectorXd x;
+    ASSERT_TRUE(pr.predict(m * h, &x));
+    sum += x[0];
+    abs_sum += std::abs(x[0]);
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+  EXPECT_NEAR(abs_sum, 62.659, 1e-2);
+  EXPECT_LT(abs_sum, 0.5 * 127);
 }
 
 TEST(JacobianDrift, CarriesALinearJacobianExactly) {
@@ -178,8 +189,9 @@ TEST(GridEnginePredictor, PredictedRowsEqualColdSolvesBitIdenticalAcrossThreads)
   }
   // The tangent step alone took 7.1 integrations per warm point on these rows (measured
   // before the predictor), the order-5 predicted start 3.9, the order-6 one with error
-  // feedback, denoised points and the drifting refreshed Jacobian 2.65, refreshes
-  // included (counts, not times: deterministic).
+  // feedback, denoised points and the drifting refreshed Jacobian 2.65, the degree-8 fit
+  // over 14 points with refreshes after 4 integrations 2.75 (better on 20 g rows and the
+  // default study as a whole), refreshes included (counts, not times: deterministic).
   const double mean = static_cast<double>(warm_integ) / static_cast<double>(warm_points);
   EXPECT_LT(mean, 3.0) << "mean integrations per warm point " << mean;
   for (const auto& [backend, threads] : {std::pair{Backend::tbb, 2}, std::pair{Backend::openmp, 2}}) {
