@@ -474,40 +474,27 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   IkGuess guess;
   bool have_guess = false;
   // Chains of the VC FK solves at the CC actuation (cc_command) and at the IK actuation
-  // (stiffness).
-  FkGuess cmd_guess, stiff_guess;
-  bool have_cmd_guess = false, have_stiff_guess = false;
-  // FK of `c` on the point's robot: warm from *g when *have, else cold, then continuation;
-  // updates the chain.
-  auto fk_at = [&](const Robot& robot, const Conditions& c, FkGuess* g, bool* have) {
-    FkSolution f;
+  // (stiffness), each with the FK rows' predictor and carried Jacobian in the row
+  // parameter.
+  detail::FkChain cmd_chain, stiff_chain;
+  const std::vector<double>& row_values = axes[A - 1].values[0];
+  auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
+  std::size_t jj = 0;  // the point being solved (for fk_at)
+  // FK of `c` on the point's robot along `chain` (solve_chained_fk).
+  auto fk_at = [&](const Robot& robot, const Conditions& c, detail::FkChain* chain) {
     ResolvedConditions rc;
     std::string err;
     if (!resolve_conditions(robot, c, &rc, &err)) {
-      *have = false;
-      return f;
+      chain->reset();
+      return FkSolution{};
     }
-    Workspace& ws = w.iws->fk;
-    if (*have) f = solve_fk_resolved(robot, ws, rc, g, study_.solver, FkOutputs{});
-    if (!f.summary.ok()) f = solve_fk_resolved(robot, ws, rc, nullptr, study_.solver, FkOutputs{});
-    for (std::size_t k = 0; !f.summary.ok() && k < study_.cold.continuation.size(); ++k) {
-      const int stages = study_.cold.continuation[k];
-      FkGuess gs;
-      bool started = false;
-      for (int st = 1; st <= stages; ++st) {
-        f = solve_fk_resolved(robot, ws, st == stages ? rc : ramped(rc, static_cast<double>(st) / stages),
-                              started ? &gs : nullptr, study_.solver, FkOutputs{});
-        if (!f.summary.ok()) break;
-        gs = f.as_guess();
-        started = true;
-      }
-    }
-    *have = f.summary.ok() && study_.cold.warm_start;
-    if (*have) *g = f.as_guess();
-    return f;
+    int iterations = 0, integrations = 0;
+    return solve_chained_fk(robot, w.iws->fk, rc, FkOutputs{}, row_value(jj), row_value(jj + 1), false,
+                            chain, &iterations, &integrations);
   };
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
+    jj = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
     std::size_t design = 0;
     const Robot* robot = point_robot(w, &design);
@@ -517,14 +504,18 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.iterations >= 0) out->columns[C.iterations].i32[j] = 0;
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(IkStatus::invalid_input)];
-      have_guess = have_cmd_guess = have_stiff_guess = false;
+      have_guess = false;
+      cmd_chain.reset();
+      stiff_chain.reset();
       mark_infeasible(C, out, j);
       continue;
     }
     if (w.iws_design != design || !w.iws) {
       w.iws.emplace(*robot);
       w.iws_design = design;
-      have_guess = have_cmd_guess = have_stiff_guess = false;  // a guess of another robot
+      have_guess = false;  // guesses of another robot
+      cmd_chain.reset();
+      stiff_chain.reset();
     }
     const IkConditions ic = ik_conditions(*robot, w.idx);
 
@@ -582,7 +573,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     if ((C.compliance >= 0 || need_loads) && ok) {
       // The tip compliance and rod loads at the IK solution: the FK at the IK actuation
       // (chained along the row), then the implicit-function compliance as in FK studies.
-      const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_guess, &have_stiff_guess);
+      const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_chain);
       if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
       store_rod_loads(C, C.vpp, *robot, f.summary.ok() ? &f : nullptr, study_.solver, out, j);
       if (f.summary.ok()) {
@@ -611,7 +602,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
         fc.feed = cc.feed;
         fc.base_rotation = cc.base_rotation;
         fc.loads = ic.loads;
-        const FkSolution f = fk_at(*robot, fc, &cmd_guess, &have_cmd_guess);
+        const FkSolution f = fk_at(*robot, fc, &cmd_chain);
         if (f.summary.ok()) {
           const Pose& reached = frame_pose(f);
           put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
@@ -625,7 +616,8 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
 }
 
 FkSolution Engine::solve_fk_point(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
-                                  const FkGuess* guess, int* iterations, int* integrations) const {
+                                  const FkOutputs& outputs, const FkGuess* guess, int* iterations,
+                                  int* integrations) const {
   static const FkOutputs kNoOutputs{};
   auto attempt = [&](const ResolvedConditions& r, const FkGuess* g, const FkOutputs& o) {
     FkSolution s = solve_fk_resolved(robot, ws, r, g, study_.solver, o);
@@ -636,11 +628,11 @@ FkSolution Engine::solve_fk_point(const Robot& robot, Workspace& ws, const Resol
   FkSolution sol;
   bool ok = false;
   if (guess) {
-    sol = attempt(rc, guess, fk_outputs_);
+    sol = attempt(rc, guess, outputs);
     ok = sol.summary.ok();
   }
   if (!ok) {
-    sol = attempt(rc, nullptr, fk_outputs_);
+    sol = attempt(rc, nullptr, outputs);
     ok = sol.summary.ok();
   }
   for (std::size_t c = 0; !ok && c < study_.cold.continuation.size(); ++c) {
@@ -650,7 +642,7 @@ FkSolution Engine::solve_fk_point(const Robot& robot, Workspace& ws, const Resol
     for (int k = 1; k <= stages; ++k) {
       const bool last = k == stages;
       sol = attempt(last ? rc : ramped(rc, static_cast<double>(k) / stages), have ? &g : nullptr,
-                    last ? fk_outputs_ : kNoOutputs);
+                    last ? outputs : kNoOutputs);
       if (!sol.summary.ok()) break;
       if (!last) {
         g = sol.as_guess();
@@ -659,6 +651,55 @@ FkSolution Engine::solve_fk_point(const Robot& robot, Workspace& ws, const Resol
     }
     ok = sol.summary.ok();
   }
+  return sol;
+}
+
+FkSolution Engine::solve_chained_fk(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                                    const FkOutputs& outputs, double p, double p_next, bool first,
+                                    detail::FkChain* chain, int* iterations, int* integrations) const {
+  const bool chained = chain->have;
+  // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual is
+  // then unknown, in place of the previous point's.
+  if (chained && chain->pred.wanted() && chain->pred.predict(p, &chain->guess.x)) {
+    chain->guess.solved_for.reset();
+    chain->guess.residual.resize(0);
+  }
+  const int before = *integrations;
+  FkSolution sol = solve_fk_point(robot, ws, rc, outputs, chained ? &chain->guess : nullptr,
+                                  iterations, integrations);
+  const bool ok = sol.summary.ok();
+
+  // The carried Jacobian (engine_internal.hpp, JacobianDrift): the chain's first point
+  // gives the first clean one (the LM's after a cold solve, a fresh coarse AD Jacobian
+  // at a row start chained from the previous row); a chained point that needed
+  // kRefreshAfter or more integrations a fresh one too (one dual integration, counted).
+  constexpr int kRefreshAfter = 4;
+  if (ok && study_.cold.warm_start) {
+    if (!chain->drift.have_clean()) {
+      if (first && chained) refresh_jacobian(robot, ws, rc, &sol, integrations);
+      if (sol.jacobian.rows() == sol.x.size()) chain->drift.clean(p, sol.jacobian);
+    } else if (chained && *integrations - before >= kRefreshAfter) {
+      if (refresh_jacobian(robot, ws, rc, &sol, integrations)) chain->drift.clean(p, sol.jacobian);
+    }
+  }
+
+  // The chain: the next point starts from this one, or cold after a failure.
+  chain->have = ok && study_.cold.warm_start;
+  if (!chain->have) {
+    chain->reset();
+    return sol;
+  }
+  chain->guess = sol.as_guess();
+  chain->drift.carry(p, p_next, &chain->guess.jacobian);
+  // The predictor gets x denoised by one quasi-Newton step from its own residual,
+  // x - J^-1 r (no integration): the extrapolation amplifies the residual's noise.
+  Eigen::VectorXd xs = sol.x;
+  if (sol.jacobian.rows() == xs.size() && sol.jacobian.cols() == xs.size() &&
+      sol.residual.size() == xs.size()) {
+    const Eigen::VectorXd dx = sol.jacobian.partialPivLu().solve(sol.residual);
+    if (dx.allFinite()) xs -= dx;
+  }
+  chain->pred.push(p, xs, *integrations - before);
   return sol;
 }
 
@@ -725,7 +766,7 @@ std::optional<FkGuess> Engine::row_start(std::size_t row, Worker& w) const {
   std::string err;
   if (!resolve_conditions(*robot, cond, &rc, &err)) return std::nullopt;
   int iterations = 0, integrations = 0;
-  FkSolution sol = solve_fk_point(*robot, w.ws, rc, g ? &*g : nullptr, &iterations, &integrations);
+  FkSolution sol = solve_fk_point(*robot, w.ws, rc, fk_outputs_, g ? &*g : nullptr, &iterations, &integrations);
   if (!sol.summary.ok()) return std::nullopt;
   // As the row does at its first point: a chained start gets a fresh Jacobian.
   if (g && study_.cold.warm_start) refresh_jacobian(*robot, w.ws, rc, &sol, &integrations);
@@ -763,13 +804,12 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     if (var >= 0) *f64(var, j) = v;
   };
   // The first point starts from the previous row's first point (detail::RowStarts).
-  std::optional<FkGuess> start = row_start_guess(row, w);
-  FkGuess guess;
-  bool have_guess = start.has_value();
-  if (have_guess) guess = std::move(*start);
+  detail::FkChain chain;
+  if (std::optional<FkGuess> start = row_start_guess(row, w)) {
+    chain.guess = std::move(*start);
+    chain.have = true;
+  }
   std::size_t prev_design = kNone;
-  detail::RowPredictor pred;
-  detail::JacobianDrift drift;
   const std::vector<double>& row_values = axes[A - 1].values[0];
   auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
   w.idx.assign(A, 0);
@@ -782,9 +822,7 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.iterations >= 0) out->columns[C.iterations].i32[j] = 0;
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(SolveStatus::invalid_input)];
-      have_guess = false;
-      pred.reset();
-      drift.reset();
+      chain.reset();
       mark_infeasible(C, out, j);
       if (j == 0 && w.starts) w.starts->put(row, first_of_last_outer(row), std::nullopt);
     };
@@ -800,14 +838,14 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
       w.ws_design = design;
     }
-    if (design != prev_design && have_guess && j > 0) {
+    if (design != prev_design && chain.have && j > 0) {
       // The guess's residual belongs to another robot: keep only x and the Jacobian.
-      guess.solved_for.reset();
-      guess.residual.resize(0);
+      chain.guess.solved_for.reset();
+      chain.guess.residual.resize(0);
     }
     if (design != prev_design) {
-      pred.reset();
-      drift.reset();
+      chain.pred.reset();
+      chain.drift.reset();
     }
     prev_design = design;
 
@@ -821,32 +859,12 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
     }
 
     // Warm start from the previous point (at j = 0: the previous row's first point); else
-    // cold, then continuation.
+    // cold, then continuation; the chain moves on to the next point.
     int iterations = 0, integrations = 0;
-    const bool chained = have_guess;
-    // The row's predictor (engine_internal.hpp): an extrapolated start, whose residual is
-    // then unknown, in place of the previous point's.
-    if (have_guess && pred.wanted() && pred.predict(row_value(j), &guess.x)) {
-      guess.solved_for.reset();
-      guess.residual.resize(0);
-    }
-    FkSolution sol = solve_fk_point(*robot, w.ws, rc, have_guess ? &guess : nullptr, &iterations,
-                                    &integrations);
+    const FkSolution sol = solve_chained_fk(*robot, w.ws, rc, fk_outputs_, row_value(j),
+                                            j + 1 < Lrow ? row_value(j + 1) : kNaN, j == 0, &chain,
+                                            &iterations, &integrations);
     const bool ok = sol.summary.ok();
-
-    // The carried Jacobian (engine_internal.hpp, JacobianDrift): the chain's first point
-    // gives the first clean one (the LM's after a cold solve, a fresh coarse AD Jacobian
-    // at a row start chained from the previous row); a chained point that needed
-    // kRefreshAfter or more integrations a fresh one too (one dual integration, counted).
-    constexpr int kRefreshAfter = 4;
-    if (ok && study_.cold.warm_start) {
-      if (!drift.have_clean()) {
-        if (j == 0 && chained) refresh_jacobian(*robot, w.ws, rc, &sol, &integrations);
-        if (sol.jacobian.rows() == sol.x.size()) drift.clean(row_value(j), sol.jacobian);
-      } else if (chained && integrations >= kRefreshAfter) {
-        if (refresh_jacobian(*robot, w.ws, rc, &sol, &integrations)) drift.clean(row_value(j), sol.jacobian);
-      }
-    }
     if (j == 0 && w.starts) {
       w.starts->put(row, first_of_last_outer(row), ok ? std::optional<FkGuess>(sol.as_guess()) : std::nullopt);
     }
@@ -911,24 +929,6 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       }
     } else {
       store_rod_loads(C, C.vpp, *robot, nullptr, opt, out, j);
-    }
-    // The chain: the next point starts from this one, or cold after a failure.
-    have_guess = ok && study_.cold.warm_start;
-    if (have_guess) {
-      guess = sol.as_guess();
-      if (j + 1 < Lrow) drift.carry(row_value(j), row_value(j + 1), &guess.jacobian);
-      // The predictor gets x denoised by one quasi-Newton step from its own residual,
-      // x - J^-1 r (no integration): the extrapolation amplifies the residual's noise.
-      Eigen::VectorXd xs = sol.x;
-      if (sol.jacobian.rows() == xs.size() && sol.jacobian.cols() == xs.size() &&
-          sol.residual.size() == xs.size()) {
-        const Eigen::VectorXd dx = sol.jacobian.partialPivLu().solve(sol.residual);
-        if (dx.allFinite()) xs -= dx;
-      }
-      pred.push(row_value(j), xs, integrations);
-    } else {
-      pred.reset();
-      drift.reset();
     }
   }
 }

@@ -40,6 +40,10 @@
 
 namespace vcmap::grid {
 
+namespace detail {
+struct FkChain;
+}
+
 /// Parallel backend.
 enum class Backend { tbb, openmp };
 const char* to_string(Backend b);
@@ -169,7 +173,15 @@ class Engine {
   /// One FK point: warm from *guess (nullptr: cold), cold after a failed warm solve, then
   /// the study's continuation stages; *iterations and *integrations accumulate.
   FkSolution solve_fk_point(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
-                            const FkGuess* guess, int* iterations, int* integrations) const;
+                            const FkOutputs& outputs, const FkGuess* guess, int* iterations,
+                            int* integrations) const;
+  /// One point of a warm-started chain at row parameter p: the predicted start (or the
+  /// previous point's), solve_fk_point, a fresh coarse Jacobian where the carried one
+  /// served badly (or, `first`, at a chained row start), then the chain moved on to the
+  /// next point's parameter p_next (NaN: none) or reset after a failure.
+  FkSolution solve_chained_fk(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
+                              const FkOutputs& outputs, double p, double p_next, bool first,
+                              detail::FkChain* chain, int* iterations, int* integrations) const;
   /// Replaces sol->jacobian by a coarse AD Jacobian at sol->x (the LM's Jacobian grid):
   /// one dual integration, counted in *integrations. False (sol untouched) if it failed.
   bool refresh_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,

@@ -192,6 +192,20 @@ class JacobianDrift {
 };
 
 
+/// A warm-started chain of FK solves along a row (Engine::solve_chained_fk): the next
+/// point's guess, the predictor and the carried Jacobian.
+struct FkChain {
+  FkGuess guess;
+  bool have = false;  ///< guess holds the last converged point of the chain
+  RowPredictor pred;
+  JacobianDrift drift;
+  void reset() {
+    have = false;
+    pred.reset();
+    drift.reset();
+  }
+};
+
 /// The chain of row starts (issue 18, item 4). The first point of a row is the row's only
 /// cold solve (about 8 integrations and several AD Jacobians: 13 % of a 50-point row's
 /// time). Rows next to each other along the last outer axis (row r - 1 and r) start where
