@@ -439,6 +439,19 @@ namespace {
 /// benchmark's grid (2 mm, about 0.03) keeps the shifted start (the offset one took 5.51
 /// integrations there against 5.16, and the cold guesses cost time).
 constexpr double kIkColdOffsetAbove = 0.1;
+/// The iteration budget of an IK row's predicted start: its successes take 1-3 (measured
+/// on configs/studies/ik_*.yaml), and one that fails beyond the reachable set should not
+/// cost a whole solve before the unpredicted starts.
+constexpr int kIkPredictedIterations = 8;
+/// An IK row's predicted starts begin once the chain holds this many points (degree 3)
+/// and its last unpredicted point took more than kIkPredictAbove integrations: where the
+/// shifted residual's step does well (an unloaded row, 1-4 integrations a point) or the
+/// row is coarse (15 mm steps), a low-degree extrapolation was worse than that step
+/// (measured: 8.3 -> 11.3 integrations per converged point on 9-point rows with the
+/// predictor from 2 points on), and on fine loaded rows (2 mm) it is better from 4
+/// points on (4.9 -> 2.9).
+constexpr int kIkPredictAfterPoints = 4;
+constexpr int kIkPredictAbove = 4;
 }  // namespace
 
 void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
@@ -473,6 +486,17 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
 
   IkGuess guess;
   bool have_guess = false;
+  // The IK chain's predictor (detail::RowPredictor) on the tip-to-base unknowns
+  // (mu_1, mu_2, feed), in the row parameter.
+  detail::RowPredictor ik_pred;
+  bool ik_predict = true;  // false after a predicted start failed in this row
+  int last_plain = 0;      // integrations of the row's last point solved unpredicted
+  auto ik_unknowns = [](const IkGuess& g, Eigen::VectorXd* z) {
+    if (g.method != IkMethod::tip_to_base || g.mu.size() != 2) return false;
+    z->resize(5);
+    *z << g.mu[0], g.mu[1], g.feed;
+    return true;
+  };
   // Chains of the VC FK solves at the CC actuation (cc_command) and at the IK actuation
   // (stiffness), each with the FK rows' predictor and carried Jacobian in the row
   // parameter.
@@ -505,6 +529,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       if (C.integrations >= 0) out->columns[C.integrations].i32[j] = 0;
       ++out->status_counts[static_cast<int>(IkStatus::invalid_input)];
       have_guess = false;
+      ik_pred.reset();
       cmd_chain.reset();
       stiff_chain.reset();
       mark_infeasible(C, out, j);
@@ -514,6 +539,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       w.iws.emplace(*robot);
       w.iws_design = design;
       have_guess = false;  // guesses of another robot
+      ik_pred.reset();
       cmd_chain.reset();
       stiff_chain.reset();
     }
@@ -524,7 +550,31 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     int iterations = 0, integrations = 0;
     IkSolution sol;
     bool ok = false;
-    if (have_guess) {
+    bool predicted_now = false;
+    if (have_guess && ik_predict && ik_pred.size() >= kIkPredictAfterPoints &&
+        last_plain > kIkPredictAbove) {
+      // A predicted start (its residual unknown), without the solve's own cold fallback:
+      // if it fails, the starts below as without the predictor (past the reachable set a
+      // prediction extrapolates out of it, and its closest pose was up to 0.43 mm worse).
+      Eigen::VectorXd z;
+      if (ik_unknowns(guess, &z) && ik_pred.predict(row_value(j), &z)) {
+        IkGuess predicted = guess;
+        predicted.mu[0] = z.segment<2>(0);
+        predicted.mu[1] = z.segment<2>(2);
+        predicted.feed = std::clamp(z[4], 0.0, opt.max_feed);
+        predicted.residual.resize(0);
+        IkOptions po = opt;
+        po.cold_fallback = false;
+        po.max_iterations = std::min(opt.max_iterations, kIkPredictedIterations);
+        sol = solve_ik(*robot, *w.iws, ic, &predicted, po);
+        iterations += sol.summary.iterations, integrations += sol.summary.integrations;
+        ok = sol.summary.ok();
+        // Rows too coarse for the extrapolation: no more predictions in this row.
+        ik_predict = ok;
+        predicted_now = true;
+      }
+    }
+    if (have_guess && !ok) {
       sol = solve_ik(*robot, *w.iws, ic, &guess, opt);
       iterations += sol.summary.iterations, integrations += sol.summary.integrations;
       ok = sol.summary.ok();
@@ -567,6 +617,15 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       // The row's warm start (issue 18): for a far next target, from its cold guess plus
       // this point's offset from its own cold guess.
       guess.cold_offset_above = kIkColdOffsetAbove;
+      Eigen::VectorXd z;
+      if (!predicted_now) last_plain = integrations;
+      if (ik_unknowns(guess, &z)) {
+        ik_pred.push(row_value(j), z, integrations);
+      } else {
+        ik_pred.reset();
+      }
+    } else {
+      ik_pred.reset();
     }
 
     const bool need_loads = C.rod_force >= 0 || C.feasible >= 0 || C.manipulability >= 0;

@@ -76,6 +76,8 @@ class RowPredictor {
   /// residual, no integration) has needed no correction in this chain: then it is exact
   /// (e.g. an actuation row without loads) and better than any extrapolation.
   bool wanted() const { return want_; }
+  /// The number of points held (at most kWindow).
+  int size() const { return n_; }
   /// Appends the unknowns x at row parameter p, whose solve took `integrations`.
   void push(double p, const Eigen::VectorXd& x, int integrations) {
     want_ = want_ || integrations > 1;

@@ -493,5 +493,43 @@ outputs: {rod_displacements: true}
   EXPECT_LT(sum_warm, sum_cold);
 }
 
+TEST(IkStudy, PredictedStartsCostFewerIntegrationsAndAgreeWithColdSolves) {
+  // A 31-point row under a 20 g tip weight (bench/bench_grid.cpp's BM_grid_ik rows): the
+  // warm points took 4.9 integrations each from the shifted residual's step alone
+  // (measured before the predictor), 2.9 from the predicted starts (counts, not times).
+  const std::string text = R"(
+kind: ik
+ik: {target: {position: [0mm, 0mm, 90mm]}, max_feed: 80mm}
+conditions: {tip_force: [0, 20g, 0]}
+axes:
+  - {param: target_y, values: [-20mm, 10mm]}
+  - {param: target_x, linspace: [-30mm, 30mm, 31]}
+outputs: {rod_displacements: true}
+)";
+  const Engine warm(load(text));
+  const Engine cold(load(text + "solver: {warm_start: false}\n"));
+  const auto a = run_rows(warm, Backend::tbb, 1);
+  const auto b = run_rows(cold, Backend::tbb, 2);
+  const int vi = warm.layout().index("integrations");
+  const int nr = warm.layout().values_per_point(warm.layout().index("rod_displacement"));
+  long points = 0, integrations = 0;
+  for (const auto& [row, r] : a) {
+    for (std::size_t j = 0; j < 31; ++j) {
+      ASSERT_EQ(status(warm, r, "status", j), 0) << "row " << row << " point " << j;
+      ASSERT_EQ(status(cold, b.at(row), "status", j), 0);
+      for (int k = 0; k < nr; ++k) {
+        EXPECT_NEAR(values(warm, r, "rod_displacement", j)[k], values(cold, b.at(row), "rod_displacement", j)[k], 1e-9);
+      }
+      if (j > 0) ++points, integrations += r.columns[vi].i32[j];
+    }
+  }
+  const double mean = static_cast<double>(integrations) / static_cast<double>(points);
+  EXPECT_LT(mean, 3.6) << "integrations per warm point " << mean;
+  for (Backend bk : {Backend::tbb, Backend::openmp}) {
+    const auto other = run_rows(warm, bk, 2);
+    for (const auto& [row, r] : a) EXPECT_TRUE(bitwise_equal(r, other.at(row))) << "row " << row;
+  }
+}
+
 }  // namespace
 }  // namespace vcmap::grid

@@ -271,6 +271,37 @@ TEST(IkWarmStart, BaseResidualMovesWithTheTarget) {
   EXPECT_EQ(r1.tail<2>(), r0.tail<2>());
 }
 
+TEST(IkWarmStart, WithoutColdFallbackAFailedWarmStartEndsAtOnce) {
+  // A warm start of another target far away, on a budget too small for it: with the
+  // fallback the solve goes on to the cold start (more integrations); without it, it
+  // ends after the warm attempt, not converged. With the full budget both converge.
+  const Robot robot(paper_robot_spec());
+  IkWorkspace ws(robot);
+  IkConditions a, b;
+  a.target.p = {0.02, 0.0, 0.09};
+  b.target.p = {-0.03, 0.02, 0.085};
+  a.loads.tip_force = b.loads.tip_force = kWeight20g;
+  IkOptions o;
+  o.max_feed = 80e-3;
+  const IkSolution sa = solve_ik(robot, ws, a, nullptr, o);
+  ASSERT_TRUE(sa.summary.ok()) << sa.summary.message;
+  IkOptions tight = o;
+  tight.max_iterations = 1;
+  tight.max_broyden_iterations = 1;
+  IkOptions nf = tight;
+  nf.cold_fallback = false;
+  const IkSolution with = solve_ik(robot, ws, b, &sa.as_guess(), tight);
+  const IkSolution without = solve_ik(robot, ws, b, &sa.as_guess(), nf);
+  EXPECT_FALSE(without.summary.ok()) << without.summary.message;
+  EXPECT_FALSE(without.summary.continuation);
+  EXPECT_GT(with.summary.integrations, without.summary.integrations);
+  // The closest pose of the warm attempt is still a pose of the robot.
+  EXPECT_TRUE(std::isfinite(without.position_error));
+  IkOptions full = o;
+  full.cold_fallback = false;
+  EXPECT_TRUE(solve_ik(robot, ws, b, &sa.as_guess(), full).summary.ok());
+}
+
 // ---- VC IK: round trips --------------------------------------------------------------
 
 TEST(IkRoundTrip, FkOfIkIsThePose) {

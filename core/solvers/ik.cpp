@@ -918,7 +918,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     if (run->converged) return true;
     const numerics::LmEnd end = t2b_lm(prob, o, o.max_iterations, sum, run, have_r);
     if (end == numerics::LmEnd::converged) return true;
-    if (o.plain_newton) return false;
+    if (o.plain_newton || !o.cold_fallback) return false;
   }
   // 2. Cold start from the unloaded arcs.
   if (z_cold->size() != 5) *z_cold = cold_z(rc, p_n, R_n);

@@ -92,6 +92,11 @@ struct IkOptions {
   /// Cold starts: when LM from the CC-derived guess fails, continue from the unloaded
   /// solution in the loads, and from the straight robot in the target pose.
   bool continuation = true;
+  /// A tip_to_base warm start (a guess) that does not converge falls back to the cold start
+  /// and its continuation within the same solve; false: the solve then ends at once, not
+  /// converged (for a caller that tries its other starts itself: the grid engine's
+  /// predicted starts).
+  bool cold_fallback = true;
   /// Polish a tip_to_base solution on the forward (FK) model (see the file comment).
   bool refine = false;
   /// Upper bound on a free feed [m]. The model has none (docs/model.md §3), and with an
