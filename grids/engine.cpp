@@ -19,6 +19,7 @@
 #include "core/solvers/cc.hpp"
 #include "core/solvers/cc_ik.hpp"
 #include "core/model/conditions.hpp"
+#include "core/numerics/newton.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/reference/lumped_rod.hpp"
 #include "core/solvers/dexterity.hpp"
@@ -696,7 +697,7 @@ FkSolution Engine::solve_chained_fk(const Robot& robot, Workspace& ws, const Res
   Eigen::VectorXd xs = sol.x;
   if (sol.jacobian.rows() == xs.size() && sol.jacobian.cols() == xs.size() &&
       sol.residual.size() == xs.size()) {
-    const Eigen::VectorXd dx = sol.jacobian.partialPivLu().solve(sol.residual);
+    const Eigen::VectorXd dx = numerics::lu_solve(sol.jacobian, sol.residual);  // (no heap LU)
     if (dx.allFinite()) xs -= dx;
   }
   chain->pred.push(p, xs, *integrations - before);

@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numbers>
 #include <random>
 
@@ -370,6 +372,61 @@ TEST(Cc, ArcIsExactAndStraightLimitIsSmooth) {
   const Pose b = cc_arc(1e-9, 0.3, 1.0);
   EXPECT_NEAR(b.p.z(), 1.0, 1e-15);
   EXPECT_NEAR(b.p.x(), 0.5e-9 * std::cos(0.3), 1e-20);
+}
+
+TEST(Cc, ShapeSamplesAreTheArcPositionsOfTheirSegments) {
+  // solve_cc's shape samples: the base axis, then p_i + R_i cc_arc(theta_i, delta_i, L_i,
+  // s / L_i).p from the start frame of their segment, then the rigid end effector, bit for
+  // bit (the samples skip the arc's rotation and take cos/sin(delta_i) once per segment).
+  const Robot robot(multi_segment(3, 4, 0.4e-3));
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> sigma;
+  for (int k = 0; k <= 60; ++k) sigma.push_back(k / 60.0);
+  for (int k = 0; k < 40; ++k) sigma.push_back(u(gen));
+  sigma.push_back(-0.1);
+  sigma.push_back(1.2);
+  for (int rep = 0; rep < 20; ++rep) {
+    std::vector<double> theta, delta;
+    for (int i = 0; i < robot.num_segments(); ++i) {
+      theta.push_back(rep == 0 ? 1e-6 * u(gen) : 2 * u(gen));  // rep 0: the series branch
+      delta.push_back(7 * u(gen) - 3.5);
+    }
+    Conditions c = bend(theta, delta);
+    const double feed = 0.05 * u(gen), phi = 6 * u(gen) - 3;
+    c.feed = feed;
+    c.base_rotation = phi;
+    CcSolution cc;
+    std::string err;
+    ASSERT_TRUE(solve_cc(robot, c, &cc, &err, sigma)) << err;
+    ASSERT_EQ(cc.shape.size(), sigma.size());
+    const Eigen::Matrix3d R0 = Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const double Ltot = total_length(robot, feed);
+    for (std::size_t q = 0; q < sigma.size(); ++q) {
+      double s = std::clamp(sigma[q], 0.0, 1.0) * Ltot;
+      Eigen::Vector3d expect;
+      if (s <= feed) {
+        expect = R0.col(2) * s;
+      } else {
+        s -= feed;
+        int i = 0;
+        for (; i < robot.num_segments() && s > robot.region(i + 1).length; ++i) s -= robot.region(i + 1).length;
+        if (i == robot.num_segments()) {
+          const Pose& last = cc.rings.back();
+          expect = last.p + last.R.col(2) * std::min(s, robot.end_effector_length());
+        } else {
+          Pose start;
+          start.R = R0;
+          start.p = R0.col(2) * feed;
+          if (i > 0) start = cc.rings[i - 1];
+          const double L = robot.region(i + 1).length;
+          expect = start.p + start.R * cc_arc(cc.theta[i], cc.delta[i], L, s / L).p;
+        }
+      }
+      ASSERT_EQ(std::memcmp(cc.shape[q].data(), expect.data(), sizeof expect), 0)
+          << "rep " << rep << " sigma " << sigma[q];
+    }
+  }
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstring>
+#include <random>
 #include <vector>
 
 #include "core/numerics/newton.hpp"
@@ -411,6 +413,86 @@ TEST(Broyden, IterateSolvesALinearSystemWithItsExactJacobianInOneStep) {
   EXPECT_EQ(total, 1);
   EXPECT_EQ(prob.accepted, 1);
   EXPECT_LT((prob.A * z - prob.b).norm(), 1e-14);
+}
+
+// ---- The stack-only helpers: bit for bit the dynamic Eigen expressions -------------------
+
+bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+/// Bit for bit where finite; NaN where the other is NaN (lu_solve may differ in the sign or
+/// payload of a NaN: its callers reject non-finite steps).
+bool same_finite_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  if (a.size() != b.size()) return false;
+  for (Eigen::Index i = 0; i < a.size(); ++i) {
+    if (std::isnan(a[i]) && std::isnan(b[i])) continue;
+    if (std::memcmp(&a[i], &b[i], sizeof(double)) != 0) return false;
+  }
+  return true;
+}
+
+/// Random square systems of 1 to 20 unknowns (both sides of kSmallSize), some with tied or
+/// zero pivots (entries from a few values) and some singular.
+std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> random_systems() {
+  std::mt19937 gen(18);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::uniform_int_distribution<int> pick(-2, 2);
+  std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> out;
+  for (int N = 1; N <= 20; ++N) {
+    for (int rep = 0; rep < 60; ++rep) {
+      Eigen::MatrixXd A(N, N);
+      Eigen::VectorXd b(N);
+      const bool coarse = rep % 3 == 0;  // ties, exact zeros
+      for (int i = 0; i < N; ++i) {
+        b[i] = coarse ? pick(gen) : u(gen) * std::pow(10.0, pick(gen));
+        for (int j = 0; j < N; ++j) A(i, j) = coarse ? pick(gen) : u(gen) * std::pow(10.0, pick(gen));
+      }
+      if (rep % 10 == 1 && N > 1) A.row(N - 1) = A.row(0);  // singular
+      out.emplace_back(A, b);
+    }
+  }
+  return out;
+}
+
+TEST(SmallLinearAlgebra, LuSolveIsBitIdenticalToEigensPartialPivLu) {
+  int finite = 0, singular = 0;
+  for (const auto& [A, b] : random_systems()) {
+    const Eigen::VectorXd expect = A.partialPivLu().solve(b);
+    (expect.allFinite() ? finite : singular) += 1;
+    Eigen::VectorXd x;
+    lu_solve(A, b, &x);
+    ASSERT_TRUE(same_finite_bits(x, expect)) << "N = " << A.rows() << "\n" << A << "\n" << x.transpose() << "\n" << expect.transpose();
+    const Eigen::VectorXd neg = -A.partialPivLu().solve(b);  // broyden_iterate's step
+    x = -x;
+    ASSERT_TRUE(same_finite_bits(x, neg)) << "N = " << A.rows();
+    ASSERT_TRUE(same_finite_bits(lu_solve(A, b), expect)) << "N = " << A.rows();
+    // A step of the chain: the caller's vector of another size is resized.
+    Eigen::VectorXd y = Eigen::VectorXd::Constant(A.rows() + 3, 7.0);
+    lu_solve(A, b, &y);
+    ASSERT_TRUE(same_finite_bits(y, expect)) << "N = " << A.rows();
+  }
+  EXPECT_GT(finite, 1000);
+  EXPECT_GT(singular, 50);  // zero pivots: non-finite results, the NaN/inf positions agree
+}
+
+TEST(SmallLinearAlgebra, BroydenUpdateIsBitIdenticalToTheDenseExpression) {
+  std::mt19937 gen(4);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const auto& [A, b] : random_systems()) {
+    const Eigen::Index N = A.rows();
+    Eigen::VectorXd dz(N), r(N);
+    for (Eigen::Index i = 0; i < N; ++i) dz[i] = u(gen), r[i] = u(gen);
+    const Eigen::VectorXd y = b - r;
+    Eigen::MatrixXd expect = A;
+    expect += (y - expect * dz) * dz.transpose() / dz.squaredNorm();
+    Eigen::MatrixXd B1 = A, B2 = A;
+    broyden_update(&B1, dz, y);
+    broyden_update(&B2, dz, b, r);
+    ASSERT_TRUE(same_bits(B1, expect)) << "N = " << N;
+    ASSERT_TRUE(same_bits(B2, expect)) << "N = " << N;
+  }
 }
 
 }  // namespace

@@ -38,10 +38,149 @@
 
 namespace vcmap::numerics {
 
-/// Good Broyden update of a Jacobian B after the step dz changed the residual by y.
+/// Sizes up to which the helpers below keep their temporaries on the stack.
+inline constexpr int kSmallSize = 16;
+/// A vector of at most kSmallSize entries on the stack. Its dynamic size makes Eigen run the
+/// same kernels as on a VectorXd (e.g. the same matrix-vector product instance), so the
+/// results are the same bit for bit.
+using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kSmallSize, 1>;
+
+namespace detail {
+
+/// x = A^-1 b for a square A of n <= kSmallSize, col-major with leading dimension n, by the
+/// operations of Eigen 3.4's PartialPivLU::compute() and solve() in their order (what
+/// A.partialPivLu().solve(b) runs for a MatrixXd up to 16 columns), without Eigen's
+/// expression and kernel overheads:
+///  * the unblocked LU: the pivot is the first row of largest |a_ik| (max_coeff_visitor's
+///    strict >); unless that is 0, swap the rows and divide the column below the pivot by it;
+///    then a_ij -= a_kj a_ik below and right of it (the outer product's column loop);
+///  * P b by the row transpositions in their order (data moves only);
+///  * the unit-lower, then the upper triangular solve of triangular_solve_vector: panels of
+///    EIGEN_TUNE_TRIANGULAR_PANEL_WIDTH (8) columns, forward from the top and backward from
+///    the bottom; in a panel x_s -= x_i l_si after x_i (divided by the diagonal in the upper
+///    solve) unless x_i == 0; the rows beyond the panel by the column-major matrix-vector
+///    kernel: c = sum_j l_tj x_j from c = 0 in the column order, then x_t += -1 * c.
+/// Finite results are bit-identical to Eigen's (tests/newton_test.cpp); a non-finite one may
+/// differ in the sign or payload of a NaN (every caller rejects non-finite steps).
+inline void small_lu_solve(int n, const double* A, const double* b, double* x) {
+  constexpr int kPanel = 8;
+  double lu[kSmallSize * kSmallSize];
+  int tr[kSmallSize];
+  for (int q = 0; q < n * n; ++q) lu[q] = A[q];
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double big = std::abs(lu[k + k * n]);
+    for (int i = k + 1; i < n; ++i) {
+      const double v = std::abs(lu[i + k * n]);
+      if (v > big) {
+        big = v;
+        p = i;
+      }
+    }
+    tr[k] = p;
+    if (big != 0) {
+      if (p != k) {
+        for (int j = 0; j < n; ++j) std::swap(lu[k + j * n], lu[p + j * n]);
+      }
+      const double d = lu[k + k * n];
+      for (int i = k + 1; i < n; ++i) lu[i + k * n] /= d;
+    }
+    const double* l = lu + k * n;
+    for (int j = k + 1; j < n; ++j) {
+      double* c = lu + j * n;
+      const double u = c[k];
+      for (int i = k + 1; i < n; ++i) c[i] -= u * l[i];
+    }
+  }
+  for (int i = 0; i < n; ++i) x[i] = b[i];
+  for (int k = 0; k < n; ++k) std::swap(x[k], x[tr[k]]);
+  const double alpha = -1;
+  for (int pi = 0; pi < n; pi += kPanel) {  // L y = P b, L unit lower
+    const int end = std::min(n, pi + kPanel);
+    for (int i = pi; i < end; ++i) {
+      if (x[i] != 0) {
+        const double xi = x[i];
+        for (int s = i + 1; s < end; ++s) x[s] -= xi * lu[s + i * n];
+      }
+    }
+    for (int t = end; t < n; ++t) {
+      double c = 0;
+      for (int j = pi; j < end; ++j) c += lu[t + j * n] * x[j];
+      x[t] += alpha * c;
+    }
+  }
+  for (int pi = n; pi > 0; pi -= kPanel) {  // U x = y
+    const int start = std::max(0, pi - kPanel);
+    for (int i = pi - 1; i >= start; --i) {
+      if (x[i] != 0) {
+        x[i] /= lu[i + i * n];
+        const double xi = x[i];
+        for (int s = start; s < i; ++s) x[s] -= xi * lu[s + i * n];
+      }
+    }
+    for (int t = 0; t < start; ++t) {
+      double c = 0;
+      for (int j = start; j < pi; ++j) c += lu[t + j * n] * x[j];
+      x[t] += alpha * c;
+    }
+  }
+}
+
+}  // namespace detail
+
+/// *x = A.partialPivLu().solve(b) (finite results bit for bit), without a heap allocation
+/// when A has at most kSmallSize rows (detail::small_lu_solve; *x keeps its storage).
+inline void lu_solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
+  const int n = static_cast<int>(A.rows());
+  if (n <= kSmallSize && A.cols() == n && b.size() == n) {
+    x->resize(n);
+    detail::small_lu_solve(n, A.data(), b.data(), x->data());
+  } else {
+    *x = A.partialPivLu().solve(b);
+  }
+}
+
+/// A.partialPivLu().solve(b) by lu_solve(): the LU without heap allocations.
+inline Eigen::VectorXd lu_solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  Eigen::VectorXd x;
+  lu_solve(A, b, &x);
+  return x;
+}
+
+/// Good Broyden update of a Jacobian B after the step dz changed the residual by y:
+/// B += (y - B dz) dz^T / dd. Up to kSmallSize unknowns without heap temporaries: c = B dz by
+/// the same matrix-vector product, c = y - c, and each entry B_ij + (dz_j c_i) / dd, as
+/// Eigen's outer product computes it.
 inline void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& y) {
   const double dd = dz.squaredNorm();
-  if (dd > 0) *B += (y - *B * dz) * dz.transpose() / dd;
+  if (!(dd > 0)) return;
+  if (B->rows() > kSmallSize) {
+    *B += (y - *B * dz) * dz.transpose() / dd;
+    return;
+  }
+  SmallVector c(B->rows());
+  c.noalias() = *B * dz;
+  c = y - c;
+  for (Eigen::Index j = 0; j < B->cols(); ++j) {
+    for (Eigen::Index i = 0; i < B->rows(); ++i) (*B)(i, j) += (dz[j] * c[i]) / dd;
+  }
+}
+
+/// broyden_update(B, dz, rt - r), without the heap temporary of rt - r (up to kSmallSize).
+inline void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& rt,
+                           const Eigen::VectorXd& r) {
+  if (B->rows() > kSmallSize) {
+    broyden_update(B, dz, rt - r);
+    return;
+  }
+  const double dd = dz.squaredNorm();
+  if (!(dd > 0)) return;
+  SmallVector c(B->rows());
+  c.noalias() = *B * dz;
+  for (Eigen::Index i = 0; i < c.size(); ++i) c[i] = (rt[i] - r[i]) - c[i];
+  for (Eigen::Index j = 0; j < B->cols(); ++j) {
+    for (Eigen::Index i = 0; i < B->rows(); ++i) (*B)(i, j) += (dz[j] * c[i]) / dd;
+  }
 }
 
 /// How broyden_iterate() ended.
@@ -64,14 +203,15 @@ enum class BroydenEnd {
 template <class P>
 BroydenEnd broyden_iterate(P& prob, int max_iterations, int max_total, int* total,
                            Eigen::VectorXd* z, Eigen::VectorXd* r, Eigen::MatrixXd* B) {
-  Eigen::VectorXd rt;
+  Eigen::VectorXd rt, dz, zt;  // (reused by every step)
   for (int it = 0;; ++it) {
     if (prob.done(*r)) return BroydenEnd::converged;
     if (it >= max_iterations || *total >= max_total) return BroydenEnd::budget;
     ++*total;
-    Eigen::VectorXd dz = -B->partialPivLu().solve(*r);
+    lu_solve(*B, *r, &dz);  // dz = -B^-1 r
+    dz = -dz;
     if (!dz.allFinite()) return BroydenEnd::failed;
-    Eigen::VectorXd zt = *z + dz;
+    zt = *z + dz;
     if constexpr (requires { prob.project(&zt); }) {
       prob.project(&zt);
       dz = zt - *z;
@@ -79,9 +219,9 @@ BroydenEnd broyden_iterate(P& prob, int max_iterations, int max_total, int* tota
     if (!prob.residual(zt, &rt)) return BroydenEnd::failed;
     if (rt.norm() >= r->norm()) return BroydenEnd::no_decrease;
     if constexpr (requires { prob.on_decrease(it, *r, rt); }) prob.on_decrease(it, *r, rt);
-    broyden_update(B, dz, rt - *r);
-    *z = zt;
-    *r = rt;
+    broyden_update(B, dz, rt, *r);
+    z->swap(zt);
+    r->swap(rt);
     prob.accept();
   }
 }

@@ -8,8 +8,12 @@
 
 namespace vcmap {
 
-Pose cc_arc(double theta, double delta, double L, double s_over_L) {
-  Pose P;
+namespace {
+
+/// The position of cc_arc(theta, delta, L, s_over_L), from cd = cos(delta) and
+/// sd = sin(delta): the same expressions, so the same bits (solve_cc's shape samples take
+/// cd and sd once per segment and skip the rotation, which they do not use).
+Eigen::Vector3d arc_position(double theta, double cd, double sd, double L, double s_over_L) {
   const double th = theta * s_over_L;
   const double len = L * s_over_L;
   // Series near theta = 0 keep the formulas exact and smooth: (1 - cos th)/th, sin th/th.
@@ -21,7 +25,15 @@ Pose cc_arc(double theta, double delta, double L, double s_over_L) {
     a = (1 - std::cos(th)) / th;
     b = std::sin(th) / th;
   }
-  P.p = len * Eigen::Vector3d(std::cos(delta) * a, std::sin(delta) * a, b);
+  return len * Eigen::Vector3d(cd * a, sd * a, b);
+}
+
+}  // namespace
+
+Pose cc_arc(double theta, double delta, double L, double s_over_L) {
+  Pose P;
+  const double th = theta * s_over_L;
+  P.p = arc_position(theta, std::cos(delta), std::sin(delta), L, s_over_L);
   const Eigen::Matrix3d Rzd = rot_z_angle_axis(delta);
   P.R = Rzd * Eigen::AngleAxisd(th, Eigen::Vector3d::UnitY()).toRotationMatrix() * Rzd.transpose();
   return P;
@@ -33,14 +45,14 @@ CcSolution solve_cc(const Robot& robot, const ResolvedConditions& rc,
   const int n = robot.num_segments();
   configuration_from_alpha(rc.alpha, &out.theta, &out.delta);
   const Eigen::Matrix3d R0 = rot_z_angle_axis(rc.base_rotation);
-  // Frames at the start of each piece: stem, segments; the end effector is rigid.
-  std::vector<Pose> starts(n + 1);
-  Pose cur;
-  cur.R = R0;
-  cur.p = R0.col(2) * rc.feed;
+  // Frames at the start of each piece: stem, segments; the end effector is rigid. Segment
+  // i starts at ring i - 1 (out.rings[i - 1]), the first one at `base`.
+  Pose base;
+  base.R = R0;
+  base.p = R0.col(2) * rc.feed;
+  Pose cur = base;
   out.rings.resize(n);
   for (int i = 0; i < n; ++i) {
-    starts[i] = cur;
     const Pose arc = cc_arc(out.theta[i], out.delta[i], robot.region(i + 1).length);
     cur.p = cur.p + cur.R * arc.p;
     cur.R = cur.R * arc.R;
@@ -51,6 +63,8 @@ CcSolution solve_cc(const Robot& robot, const ResolvedConditions& rc,
   out.tip.p = cur.p + cur.R.col(2) * Lee;
   const double Ltot = total_length(robot, rc.feed);
   out.shape.reserve(shape_samples.size());
+  int cs_segment = -1;  // cos and sin of delta_i, as cc_arc() takes them, for i = cs_segment
+  double cd = 0, sd = 0;
   for (double sigma : shape_samples) {
     double s = std::clamp(sigma, 0.0, 1.0) * Ltot;
     if (s <= rc.feed) {
@@ -62,8 +76,14 @@ CcSolution solve_cc(const Robot& robot, const ResolvedConditions& rc,
     for (int i = 0; i < n && !placed; ++i) {
       const double L = robot.region(i + 1).length;
       if (s <= L) {
-        const Pose arc = cc_arc(out.theta[i], out.delta[i], L, s / L);
-        out.shape.push_back(starts[i].p + starts[i].R * arc.p);
+        if (cs_segment != i) {
+          cs_segment = i;
+          cd = std::cos(out.delta[i]);
+          sd = std::sin(out.delta[i]);
+        }
+        const Eigen::Vector3d arc_p = arc_position(out.theta[i], cd, sd, L, s / L);
+        const Pose& start = i == 0 ? base : out.rings[i - 1];
+        out.shape.push_back(start.p + start.R * arc_p);
         placed = true;
       } else {
         s -= L;

@@ -225,8 +225,13 @@ class ScaledProblem {
   ScaledProblem(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                 const FkOptions& opt, SolveSummary* sum)
       : robot_(robot), ws_(ws), rc_(rc), opt_(opt), jopt_(newton_jacobian_options(opt)), sum_(sum) {
+    swap_buffers();  // the workspace's buffers, with their capacity
+    trial_nodes_.clear();
     trial_rings_.resize(robot.num_segments());
   }
+  ~ScaledProblem() { swap_buffers(); }
+  ScaledProblem(const ScaledProblem&) = delete;
+  ScaledProblem& operator=(const ScaledProblem&) = delete;
 
   Eigen::VectorXd to_x(const Eigen::VectorXd& z) const { return z.cwiseProduct(ws_.xscale); }
   Eigen::VectorXd to_z(const Eigen::VectorXd& x) const { return x.cwiseQuotient(ws_.xscale); }
@@ -332,6 +337,17 @@ class ScaledProblem {
   Eigen::VectorXd trial_x_, nodes_x_;
   bool have_pose_ = false;
   Eigen::VectorXd xbuf_, rbuf_;  ///< reused buffers of residual()
+
+  /// Exchanges the buffers above with ws_.solver_buffers (lent for the solve).
+  void swap_buffers() {
+    Workspace::SolverBuffers& b = ws_.solver_buffers;
+    trial_nodes_.swap(b.trial_nodes);
+    trial_rings_.swap(b.trial_rings);
+    xbuf_.swap(b.xbuf);
+    rbuf_.swap(b.rbuf);
+    trial_x_.swap(b.trial_x);
+    nodes_x_.swap(b.nodes_x);
+  }
 };
 
 double inf_norm(const Eigen::VectorXd& v) { return v.cwiseAbs().maxCoeff(); }

@@ -134,6 +134,13 @@ class Workspace {
   StepScratch<double> scratch;
   std::vector<Pose> rings;
   std::vector<NodeRecord> nodes;   ///< recording pass only
+  /// The solver's own buffers (trial nodes and poses, unknowns and residuals), lent to each
+  /// solve and returned with their capacity: no allocation per solve once they have grown.
+  struct SolverBuffers {
+    std::vector<NodeRecord> trial_nodes;
+    std::vector<Pose> trial_rings;
+    Eigen::VectorXd xbuf, rbuf, trial_x, nodes_x;
+  } solver_buffers;
 };
 
 /// Residual scales used by the solver (see FkOptions::tolerance) and unknown scales.
