@@ -422,17 +422,6 @@ bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
          std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
 }
 
-/// Bit for bit where finite; NaN where the other is NaN (lu_solve may differ in the sign or
-/// payload of a NaN: its callers reject non-finite steps).
-bool same_finite_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-  if (a.size() != b.size()) return false;
-  for (Eigen::Index i = 0; i < a.size(); ++i) {
-    if (std::isnan(a[i]) && std::isnan(b[i])) continue;
-    if (std::memcmp(&a[i], &b[i], sizeof(double)) != 0) return false;
-  }
-  return true;
-}
-
 /// Random square systems of 1 to 20 unknowns (both sides of kSmallSize), some with tied or
 /// zero pivots (entries from a few values) and some singular.
 std::vector<std::pair<Eigen::MatrixXd, Eigen::VectorXd>> random_systems() {
@@ -463,18 +452,18 @@ TEST(SmallLinearAlgebra, LuSolveIsBitIdenticalToEigensPartialPivLu) {
     (expect.allFinite() ? finite : singular) += 1;
     Eigen::VectorXd x;
     lu_solve(A, b, &x);
-    ASSERT_TRUE(same_finite_bits(x, expect)) << "N = " << A.rows() << "\n" << A << "\n" << x.transpose() << "\n" << expect.transpose();
+    ASSERT_TRUE(same_bits(x, expect)) << "N = " << A.rows();
     const Eigen::VectorXd neg = -A.partialPivLu().solve(b);  // broyden_iterate's step
     x = -x;
-    ASSERT_TRUE(same_finite_bits(x, neg)) << "N = " << A.rows();
-    ASSERT_TRUE(same_finite_bits(lu_solve(A, b), expect)) << "N = " << A.rows();
+    ASSERT_TRUE(same_bits(x, neg)) << "N = " << A.rows();
+    ASSERT_TRUE(same_bits(lu_solve(A, b), expect)) << "N = " << A.rows();
     // A step of the chain: the caller's vector of another size is resized.
     Eigen::VectorXd y = Eigen::VectorXd::Constant(A.rows() + 3, 7.0);
     lu_solve(A, b, &y);
-    ASSERT_TRUE(same_finite_bits(y, expect)) << "N = " << A.rows();
+    ASSERT_TRUE(same_bits(y, expect)) << "N = " << A.rows();
   }
   EXPECT_GT(finite, 1000);
-  EXPECT_GT(singular, 50);  // zero pivots: non-finite results, the NaN/inf positions agree
+  EXPECT_GT(singular, 50);  // zero pivots: non-finite results, the same bits too
 }
 
 TEST(SmallLinearAlgebra, BroydenUpdateIsBitIdenticalToTheDenseExpression) {

@@ -41,100 +41,20 @@ namespace vcmap::numerics {
 /// Sizes up to which the helpers below keep their temporaries on the stack.
 inline constexpr int kSmallSize = 16;
 /// A vector of at most kSmallSize entries on the stack. Its dynamic size makes Eigen run the
-/// same kernels as on a VectorXd (e.g. the same matrix-vector product instance), so the
-/// results are the same bit for bit.
+/// same kernels as on a VectorXd (the same matrix-vector product instance), so the results
+/// are the same bit for bit.
 using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kSmallSize, 1>;
 
-namespace detail {
-
-/// x = A^-1 b for a square A of n <= kSmallSize, col-major with leading dimension n, by the
-/// operations of Eigen 3.4's PartialPivLU::compute() and solve() in their order (what
-/// A.partialPivLu().solve(b) runs for a MatrixXd up to 16 columns), without Eigen's
-/// expression and kernel overheads:
-///  * the unblocked LU: the pivot is the first row of largest |a_ik| (max_coeff_visitor's
-///    strict >); unless that is 0, swap the rows and divide the column below the pivot by it;
-///    then a_ij -= a_kj a_ik below and right of it (the outer product's column loop);
-///  * P b by the row transpositions in their order (data moves only);
-///  * the unit-lower, then the upper triangular solve of triangular_solve_vector: panels of
-///    EIGEN_TUNE_TRIANGULAR_PANEL_WIDTH (8) columns, forward from the top and backward from
-///    the bottom; in a panel x_s -= x_i l_si after x_i (divided by the diagonal in the upper
-///    solve) unless x_i == 0; the rows beyond the panel by the column-major matrix-vector
-///    kernel: c = sum_j l_tj x_j from c = 0 in the column order, then x_t += -1 * c.
-/// Finite results are bit-identical to Eigen's (tests/newton_test.cpp); a non-finite one may
-/// differ in the sign or payload of a NaN (every caller rejects non-finite steps).
-inline void small_lu_solve(int n, const double* A, const double* b, double* x) {
-  constexpr int kPanel = 8;
-  double lu[kSmallSize * kSmallSize];
-  int tr[kSmallSize];
-  for (int q = 0; q < n * n; ++q) lu[q] = A[q];
-  for (int k = 0; k < n; ++k) {
-    int p = k;
-    double big = std::abs(lu[k + k * n]);
-    for (int i = k + 1; i < n; ++i) {
-      const double v = std::abs(lu[i + k * n]);
-      if (v > big) {
-        big = v;
-        p = i;
-      }
-    }
-    tr[k] = p;
-    if (big != 0) {
-      if (p != k) {
-        for (int j = 0; j < n; ++j) std::swap(lu[k + j * n], lu[p + j * n]);
-      }
-      const double d = lu[k + k * n];
-      for (int i = k + 1; i < n; ++i) lu[i + k * n] /= d;
-    }
-    const double* l = lu + k * n;
-    for (int j = k + 1; j < n; ++j) {
-      double* c = lu + j * n;
-      const double u = c[k];
-      for (int i = k + 1; i < n; ++i) c[i] -= u * l[i];
-    }
-  }
-  for (int i = 0; i < n; ++i) x[i] = b[i];
-  for (int k = 0; k < n; ++k) std::swap(x[k], x[tr[k]]);
-  const double alpha = -1;
-  for (int pi = 0; pi < n; pi += kPanel) {  // L y = P b, L unit lower
-    const int end = std::min(n, pi + kPanel);
-    for (int i = pi; i < end; ++i) {
-      if (x[i] != 0) {
-        const double xi = x[i];
-        for (int s = i + 1; s < end; ++s) x[s] -= xi * lu[s + i * n];
-      }
-    }
-    for (int t = end; t < n; ++t) {
-      double c = 0;
-      for (int j = pi; j < end; ++j) c += lu[t + j * n] * x[j];
-      x[t] += alpha * c;
-    }
-  }
-  for (int pi = n; pi > 0; pi -= kPanel) {  // U x = y
-    const int start = std::max(0, pi - kPanel);
-    for (int i = pi - 1; i >= start; --i) {
-      if (x[i] != 0) {
-        x[i] /= lu[i + i * n];
-        const double xi = x[i];
-        for (int s = start; s < i; ++s) x[s] -= xi * lu[s + i * n];
-      }
-    }
-    for (int t = 0; t < start; ++t) {
-      double c = 0;
-      for (int j = start; j < pi; ++j) c += lu[t + j * n] * x[j];
-      x[t] += alpha * c;
-    }
-  }
-}
-
-}  // namespace detail
-
-/// *x = A.partialPivLu().solve(b) (finite results bit for bit), without a heap allocation
-/// when A has at most kSmallSize rows (detail::small_lu_solve; *x keeps its storage).
+/// *x = A.partialPivLu().solve(b), bit for bit, without a heap allocation when A has at most
+/// kSmallSize rows: the LU of a copy of fixed maximum size, whose dynamic sizes make Eigen run
+/// the same template instances as for a MatrixXd (partial_lu_impl<double, 0, int, Dynamic>,
+/// unblocked up to 16 columns, and triangular_solve_vector), the solve written into *x (which
+/// must not be b).
 inline void lu_solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
-  const int n = static_cast<int>(A.rows());
-  if (n <= kSmallSize && A.cols() == n && b.size() == n) {
-    x->resize(n);
-    detail::small_lu_solve(n, A.data(), b.data(), x->data());
+  if (A.rows() <= kSmallSize && A.cols() <= kSmallSize) {
+    using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmallSize, kSmallSize>;
+    const Eigen::PartialPivLU<SmallMatrix> lu(A);
+    *x = lu.solve(b);
   } else {
     *x = A.partialPivLu().solve(b);
   }
