@@ -237,24 +237,23 @@ struct NodeRecord {
 };
 
 /// Fills dp = R v and u of every node from its R, n and m (strains(), the right-hand
-/// side's own formulas, so the values are those the integration had).
+/// side's own formulas, so the values are those the integration had). strains()'s
+/// expressions on the node's own members: a copy into a State first cost a store-forwarding
+/// stall per node (perf: a third of outputs_from_nodes), for the same bits.
 inline void complete_nodes(const Robot& robot, std::vector<NodeRecord>* nodes) {
-  State<double> y;
-  RegionParams<double> P;
+  double inv_bending = 0, inv_shear = 0;
   int region = -1;
   for (NodeRecord& nd : *nodes) {
     if (nd.region != region) {
       region = nd.region;
-      P.inv_bending = 1.0 / robot.region(region).bending;
-      P.inv_shear = 1.0 / robot.region(region).shear;
+      inv_bending = 1.0 / robot.region(region).bending;
+      inv_shear = 1.0 / robot.region(region).shear;
     }
-    y.R = nd.R;
-    y.n = nd.n;
-    y.m = nd.m;
-    Vec3<double> v, u;
-    strains(P, y, &v, &u);
+    const Vec3<double> nb = nd.R.transpose() * nd.n;
+    const Vec3<double> mb = nd.R.transpose() * nd.m;
+    const Vec3<double> v(nb.x() * inv_shear, nb.y() * inv_shear, 1.0);
     nd.dp = nd.R * v;
-    nd.u = u.head<2>();
+    nd.u = Eigen::Vector2d(mb.x() * inv_bending, mb.y() * inv_bending);
   }
 }
 

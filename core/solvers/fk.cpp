@@ -228,6 +228,10 @@ class ScaledProblem {
     swap_buffers();  // the workspace's buffers, with their capacity
     trial_nodes_.clear();
     trial_rings_.resize(robot.num_segments());
+    // 1 ./ scales once per solve, not per entry of every (un)scaled Jacobian (a lazy
+    // cwiseInverse() in a diagonal product divides N^2 times; the same quotients).
+    xscale_inv_ = ws.xscale.cwiseInverse();
+    rscale_inv_ = ws.rscale.cwiseInverse();
   }
   ~ScaledProblem() { swap_buffers(); }
   ScaledProblem(const ScaledProblem&) = delete;
@@ -315,10 +319,10 @@ class ScaledProblem {
   }
 
   Eigen::MatrixXd unscale_jacobian(const Eigen::MatrixXd& Js) const {
-    return ws_.rscale.asDiagonal() * Js * ws_.xscale.cwiseInverse().asDiagonal();
+    return ws_.rscale.asDiagonal() * Js * xscale_inv_.asDiagonal();
   }
   Eigen::MatrixXd scale_jacobian(const Eigen::MatrixXd& J) const {
-    return ws_.rscale.cwiseInverse().asDiagonal() * J * ws_.xscale.asDiagonal();
+    return rscale_inv_.asDiagonal() * J * ws_.xscale.asDiagonal();
   }
   Eigen::VectorXd scale_residual(const Eigen::VectorXd& r) const { return r.cwiseQuotient(ws_.rscale); }
   Eigen::VectorXd unscale_residual(const Eigen::VectorXd& rs) const { return rs.cwiseProduct(ws_.rscale); }
@@ -337,6 +341,7 @@ class ScaledProblem {
   Eigen::VectorXd trial_x_, nodes_x_;
   bool have_pose_ = false;
   Eigen::VectorXd xbuf_, rbuf_;  ///< reused buffers of residual()
+  Eigen::VectorXd xscale_inv_, rscale_inv_;  ///< 1 ./ ws_.xscale, 1 ./ ws_.rscale
 
   /// Exchanges the buffers above with ws_.solver_buffers (lent for the solve).
   void swap_buffers() {
@@ -347,6 +352,8 @@ class ScaledProblem {
     rbuf_.swap(b.rbuf);
     trial_x_.swap(b.trial_x);
     nodes_x_.swap(b.nodes_x);
+    xscale_inv_.swap(b.xscale_inv);
+    rscale_inv_.swap(b.rscale_inv);
   }
 };
 
@@ -630,17 +637,17 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
   bool done = false, js_exact = false, have_rs = false;
   if (warm && opt.broyden && !opt.plain_newton && guess->jacobian.rows() == N &&
       guess->jacobian.cols() == N && guess->jacobian.allFinite()) {
-    const Eigen::VectorXd z0 = z;
     bool known = false;
     if (guess->solved_for && guess->residual.size() == N &&
         residual_shift_applies(robot, *guess->solved_for, rc)) {
-      rs = prob.scale_residual(shifted_residual(robot, *guess, rc));
+      rs = shifted_residual(robot, *guess, rc);
+      rs = rs.cwiseQuotient(ws.rscale);  // prob.scale_residual(), in place
       known = rs.allFinite();
     }
     Js = prob.scale_jacobian(guess->jacobian);
     done = broyden(prob, opt, &sum, &z, &rs, &Js, known);
     have_rs = rs.allFinite() && prob.have_pose();
-    if (!done && !rs.allFinite()) z = z0;  // the chain broke: restart LM from the guess
+    if (!done && !rs.allFinite()) z = prob.to_z(guess->x);  // the chain broke: LM from the guess
   }
   if (!done) {
     levenberg_marquardt(prob, opt, &sum, &z, &rs, &Js, have_rs, &js_exact);

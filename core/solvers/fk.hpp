@@ -139,7 +139,7 @@ class Workspace {
   struct SolverBuffers {
     std::vector<NodeRecord> trial_nodes;
     std::vector<Pose> trial_rings;
-    Eigen::VectorXd xbuf, rbuf, trial_x, nodes_x;
+    Eigen::VectorXd xbuf, rbuf, trial_x, nodes_x, xscale_inv, rscale_inv;
   } solver_buffers;
 };
 
