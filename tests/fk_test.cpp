@@ -429,5 +429,39 @@ TEST(Cc, ShapeSamplesAreTheArcPositionsOfTheirSegments) {
   }
 }
 
+TEST(FkMessages, AreThoseOfPrintf) {
+  // fmt_msg formats by std::to_chars; the messages are printf's "%.3g" and "%d".
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  auto printf_msg = [](const char* f, double a, double b, int c) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, f, a, b, c);
+    return std::string(buf);
+  };
+  FkOptions opt;
+  FkSolution prev;
+  for (int k = 0; k < 12; ++k) {
+    Conditions c = bend({0.1 * k, 0.05 * k}, {0.3, 1.0 + 0.2 * k});
+    c.feed = 40e-3;
+    opt.tolerance = k % 2 ? 1e-10 : 3.7e-9;
+    const FkGuess g = prev.as_guess();
+    const FkSolution s = solve_fk(robot, ws, c, k ? &g : nullptr, opt);
+    ASSERT_TRUE(s.summary.ok()) << s.summary.message;
+    const SolveSummary& m = s.summary;
+    const std::string cold = printf_msg("converged: max |r|/scale = %.3g <= %.3g after %d iterations",
+                                        m.residual, opt.tolerance, m.iterations);
+    const std::string warm = printf_msg("converged (warm, Broyden): max |r|/scale = %.3g <= %.3g "
+                                        "after %d iterations", m.residual, opt.tolerance, m.iterations);
+    EXPECT_TRUE(m.message == cold || m.message == warm) << m.message;
+    prev = s;
+  }
+  opt.max_iterations = 1;  // no convergence
+  opt.broyden = false;
+  const FkSolution s = solve_fk(robot, ws, bend({1.2, 0.9}, {0.3, 2.0}), nullptr, opt);
+  ASSERT_EQ(s.summary.status, SolveStatus::max_iterations);
+  EXPECT_EQ(s.summary.message, printf_msg("no convergence: max |r|/scale = %.3g > %.3g after %d iterations",
+                                          s.summary.residual, opt.tolerance, s.summary.iterations));
+}
+
 }  // namespace
 }  // namespace vcmap
