@@ -38,10 +38,69 @@
 
 namespace vcmap::numerics {
 
-/// Good Broyden update of a Jacobian B after the step dz changed the residual by y.
+/// Sizes up to which the helpers below keep their temporaries on the stack.
+inline constexpr int kSmallSize = 16;
+/// A vector of at most kSmallSize entries on the stack. Its dynamic size makes Eigen run the
+/// same kernels as on a VectorXd (the same matrix-vector product instance), so the results
+/// are the same bit for bit.
+using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kSmallSize, 1>;
+
+/// *x = A.partialPivLu().solve(b), bit for bit, without a heap allocation when A has at most
+/// kSmallSize rows: the LU of a copy of fixed maximum size, whose dynamic sizes make Eigen run
+/// the same template instances as for a MatrixXd (partial_lu_impl<double, 0, int, Dynamic>,
+/// unblocked up to 16 columns, and triangular_solve_vector), the solve written into *x (which
+/// must not be b).
+inline void lu_solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
+  if (A.rows() <= kSmallSize && A.cols() <= kSmallSize) {
+    using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmallSize, kSmallSize>;
+    const Eigen::PartialPivLU<SmallMatrix> lu(A);
+    *x = lu.solve(b);
+  } else {
+    *x = A.partialPivLu().solve(b);
+  }
+}
+
+/// A.partialPivLu().solve(b) by lu_solve(): the LU without heap allocations.
+inline Eigen::VectorXd lu_solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  Eigen::VectorXd x;
+  lu_solve(A, b, &x);
+  return x;
+}
+
+/// Good Broyden update of a Jacobian B after the step dz changed the residual by y:
+/// B += (y - B dz) dz^T / dd. Up to kSmallSize unknowns without heap temporaries: c = B dz by
+/// the same matrix-vector product, c = y - c, and each entry B_ij + (dz_j c_i) / dd, as
+/// Eigen's outer product computes it.
 inline void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& y) {
   const double dd = dz.squaredNorm();
-  if (dd > 0) *B += (y - *B * dz) * dz.transpose() / dd;
+  if (!(dd > 0)) return;
+  if (B->rows() > kSmallSize) {
+    *B += (y - *B * dz) * dz.transpose() / dd;
+    return;
+  }
+  SmallVector c(B->rows());
+  c.noalias() = *B * dz;
+  c = y - c;
+  for (Eigen::Index j = 0; j < B->cols(); ++j) {
+    for (Eigen::Index i = 0; i < B->rows(); ++i) (*B)(i, j) += (dz[j] * c[i]) / dd;
+  }
+}
+
+/// broyden_update(B, dz, rt - r), without the heap temporary of rt - r (up to kSmallSize).
+inline void broyden_update(Eigen::MatrixXd* B, const Eigen::VectorXd& dz, const Eigen::VectorXd& rt,
+                           const Eigen::VectorXd& r) {
+  if (B->rows() > kSmallSize) {
+    broyden_update(B, dz, rt - r);
+    return;
+  }
+  const double dd = dz.squaredNorm();
+  if (!(dd > 0)) return;
+  SmallVector c(B->rows());
+  c.noalias() = *B * dz;
+  for (Eigen::Index i = 0; i < c.size(); ++i) c[i] = (rt[i] - r[i]) - c[i];
+  for (Eigen::Index j = 0; j < B->cols(); ++j) {
+    for (Eigen::Index i = 0; i < B->rows(); ++i) (*B)(i, j) += (dz[j] * c[i]) / dd;
+  }
 }
 
 /// How broyden_iterate() ended.
@@ -64,14 +123,15 @@ enum class BroydenEnd {
 template <class P>
 BroydenEnd broyden_iterate(P& prob, int max_iterations, int max_total, int* total,
                            Eigen::VectorXd* z, Eigen::VectorXd* r, Eigen::MatrixXd* B) {
-  Eigen::VectorXd rt;
+  Eigen::VectorXd rt, dz, zt;  // (reused by every step)
   for (int it = 0;; ++it) {
     if (prob.done(*r)) return BroydenEnd::converged;
     if (it >= max_iterations || *total >= max_total) return BroydenEnd::budget;
     ++*total;
-    Eigen::VectorXd dz = -B->partialPivLu().solve(*r);
+    lu_solve(*B, *r, &dz);  // dz = -B^-1 r
+    dz = -dz;
     if (!dz.allFinite()) return BroydenEnd::failed;
-    Eigen::VectorXd zt = *z + dz;
+    zt = *z + dz;
     if constexpr (requires { prob.project(&zt); }) {
       prob.project(&zt);
       dz = zt - *z;
@@ -79,9 +139,9 @@ BroydenEnd broyden_iterate(P& prob, int max_iterations, int max_total, int* tota
     if (!prob.residual(zt, &rt)) return BroydenEnd::failed;
     if (rt.norm() >= r->norm()) return BroydenEnd::no_decrease;
     if constexpr (requires { prob.on_decrease(it, *r, rt); }) prob.on_decrease(it, *r, rt);
-    broyden_update(B, dz, rt - *r);
-    *z = zt;
-    *r = rt;
+    broyden_update(B, dz, rt, *r);
+    z->swap(zt);
+    r->swap(rt);
     prob.accept();
   }
 }

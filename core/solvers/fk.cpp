@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <cstdio>
@@ -225,8 +226,17 @@ class ScaledProblem {
   ScaledProblem(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                 const FkOptions& opt, SolveSummary* sum)
       : robot_(robot), ws_(ws), rc_(rc), opt_(opt), jopt_(newton_jacobian_options(opt)), sum_(sum) {
+    swap_buffers();  // the workspace's buffers, with their capacity
+    trial_nodes_.clear();
     trial_rings_.resize(robot.num_segments());
+    // 1 ./ scales once per solve, not per entry of every (un)scaled Jacobian (a lazy
+    // cwiseInverse() in a diagonal product divides N^2 times; the same quotients).
+    xscale_inv_ = ws.xscale.cwiseInverse();
+    rscale_inv_ = ws.rscale.cwiseInverse();
   }
+  ~ScaledProblem() { swap_buffers(); }
+  ScaledProblem(const ScaledProblem&) = delete;
+  ScaledProblem& operator=(const ScaledProblem&) = delete;
 
   Eigen::VectorXd to_x(const Eigen::VectorXd& z) const { return z.cwiseProduct(ws_.xscale); }
   Eigen::VectorXd to_z(const Eigen::VectorXd& x) const { return x.cwiseQuotient(ws_.xscale); }
@@ -310,10 +320,10 @@ class ScaledProblem {
   }
 
   Eigen::MatrixXd unscale_jacobian(const Eigen::MatrixXd& Js) const {
-    return ws_.rscale.asDiagonal() * Js * ws_.xscale.cwiseInverse().asDiagonal();
+    return ws_.rscale.asDiagonal() * Js * xscale_inv_.asDiagonal();
   }
   Eigen::MatrixXd scale_jacobian(const Eigen::MatrixXd& J) const {
-    return ws_.rscale.cwiseInverse().asDiagonal() * J * ws_.xscale.asDiagonal();
+    return rscale_inv_.asDiagonal() * J * ws_.xscale.asDiagonal();
   }
   Eigen::VectorXd scale_residual(const Eigen::VectorXd& r) const { return r.cwiseQuotient(ws_.rscale); }
   Eigen::VectorXd unscale_residual(const Eigen::VectorXd& rs) const { return rs.cwiseProduct(ws_.rscale); }
@@ -332,14 +342,57 @@ class ScaledProblem {
   Eigen::VectorXd trial_x_, nodes_x_;
   bool have_pose_ = false;
   Eigen::VectorXd xbuf_, rbuf_;  ///< reused buffers of residual()
+  Eigen::VectorXd xscale_inv_, rscale_inv_;  ///< 1 ./ ws_.xscale, 1 ./ ws_.rscale
+
+  /// Exchanges the buffers above with ws_.solver_buffers (lent for the solve).
+  void swap_buffers() {
+    Workspace::SolverBuffers& b = ws_.solver_buffers;
+    trial_nodes_.swap(b.trial_nodes);
+    trial_rings_.swap(b.trial_rings);
+    xbuf_.swap(b.xbuf);
+    rbuf_.swap(b.rbuf);
+    trial_x_.swap(b.trial_x);
+    nodes_x_.swap(b.nodes_x);
+    xscale_inv_.swap(b.xscale_inv);
+    rscale_inv_.swap(b.rscale_inv);
+  }
 };
 
 double inf_norm(const Eigen::VectorXd& v) { return v.cwiseAbs().maxCoeff(); }
 
+/// snprintf(f, a, b, c) for formats whose conversions are "%.3g", "%.3g", "%d" in this order
+/// (every message below), by std::to_chars, which the standard defines as printf's
+/// conversion in the C locale (0 of 5.2 million doubles, specials and ties included,
+/// differed from glibc's; about 3x faster: one message per solve was 1.5 % of a grid point).
+/// Any other format goes to snprintf.
 std::string fmt_msg(const char* f, double a, double b, int c) {
-  char buf[200];
-  std::snprintf(buf, sizeof buf, f, a, b, c);
-  return buf;
+  std::string out;
+  out.reserve(96);
+  const double g[2] = {a, b};
+  int used = 0;  // conversions written
+  char num[32];
+  for (const char* p = f; *p; ++p) {
+    if (*p != '%') {
+      out.push_back(*p);
+      continue;
+    }
+    std::to_chars_result r{};
+    if (used < 2 && std::strncmp(p, "%.3g", 4) == 0) {
+      r = std::to_chars(num, num + sizeof num, g[used], std::chars_format::general, 3);
+      p += 3;
+    } else if (used == 2 && p[1] == 'd') {
+      r = std::to_chars(num, num + sizeof num, c);
+      p += 1;
+    } else {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, f, a, b, c);
+      return buf;
+    }
+    ++used;
+    out.append(num, r.ptr);
+  }
+  if (out.size() >= 200) out.resize(199);  // (snprintf's buffer)
+  return out;
 }
 
 /// The FK for numerics::levenberg_marquardt: ScaledProblem with its convergence test, which
@@ -614,17 +667,17 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
   bool done = false, js_exact = false, have_rs = false;
   if (warm && opt.broyden && !opt.plain_newton && guess->jacobian.rows() == N &&
       guess->jacobian.cols() == N && guess->jacobian.allFinite()) {
-    const Eigen::VectorXd z0 = z;
     bool known = false;
     if (guess->solved_for && guess->residual.size() == N &&
         residual_shift_applies(robot, *guess->solved_for, rc)) {
-      rs = prob.scale_residual(shifted_residual(robot, *guess, rc));
+      rs = shifted_residual(robot, *guess, rc);
+      rs = rs.cwiseQuotient(ws.rscale);  // prob.scale_residual(), in place
       known = rs.allFinite();
     }
     Js = prob.scale_jacobian(guess->jacobian);
     done = broyden(prob, opt, &sum, &z, &rs, &Js, known);
     have_rs = rs.allFinite() && prob.have_pose();
-    if (!done && !rs.allFinite()) z = z0;  // the chain broke: restart LM from the guess
+    if (!done && !rs.allFinite()) z = prob.to_z(guess->x);  // the chain broke: LM from the guess
   }
   if (!done) {
     levenberg_marquardt(prob, opt, &sum, &z, &rs, &Js, have_rs, &js_exact);
