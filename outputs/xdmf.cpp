@@ -3,6 +3,7 @@
 #include <hdf5_hl.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <fstream>
 #include <numeric>
@@ -184,13 +185,18 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
   } else {
     x += "        <DataItem Dimensions=\"" + std::to_string(N) + " " + std::to_string(K) +
          "\" NumberType=\"Int\" Precision=\"4\" Format=\"XML\">\n";
+    // Node indices by std::to_chars (the same digits as std::to_string), into the text
+    // directly: per number a std::string was 17 % of a workspace study's run.
+    x.reserve(x.size() + N * (10 + K * 8));
+    char buf[24];
     for (std::size_t p = 0; p < N; ++p) {
       x += "         ";
       for (std::size_t k = 0; k < K; ++k) {
-        x += ' ';
-        x += std::to_string(p * K + k);
+        buf[0] = ' ';
+        const std::to_chars_result r = std::to_chars(buf + 1, buf + sizeof buf, p * K + k);
+        x.append(buf, r.ptr);
       }
-      x += "\n";
+      x += '\n';
     }
     x += "        </DataItem>\n";
   }
@@ -240,10 +246,16 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
       x += "      <Attribute Name=\"" + xml_escape(a.name) + "\" AttributeType=\"Scalar\" Center=\"Cell\">\n";
       x += "        <DataItem Dimensions=\"" + dims_text(adims) +
            "\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">\n         ";
-      for (std::size_t p = 0; p < N; ++p) {
+      // Each of the axis's values formatted once (snprintf per point was most of the
+      // sidecar's time), then repeated.
+      std::vector<std::string> text(adims[ai]);
+      for (std::size_t v = 0; v < adims[ai]; ++v) {
         char buf[32];
-        std::snprintf(buf, sizeof buf, " %.17g", a.values[(p / stride) % adims[ai]]);
-        x += buf;
+        std::snprintf(buf, sizeof buf, " %.17g", a.values[v]);
+        text[v] = buf;
+      }
+      for (std::size_t p = 0; p < N; ++p) {
+        x += text[(p / stride) % adims[ai]];
         if (p % 16 == 15 && p + 1 < N) x += "\n         ";
       }
       x += "\n        </DataItem>\n";
