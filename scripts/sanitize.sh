@@ -28,7 +28,7 @@ CC=${VCMAP_ASAN_CC:-clang-14}
 # Every other tests/*_test.cpp is built and run, so a new suite is covered by default.
 long=(disk_model_test disk_study_test cli_disks_map_test plot_test)
 # Single tests left to the Release run: each runs a whole study two or three times
-# (tests/data/studies/cli_long.yaml, 20,000 points, or the default study; minutes under
+# (tests/data/studies/cli_long.yaml, 40,000 points, or the default study; minutes under
 # the sanitizers) or only renders plots in Python. The paths they cover (kill -9 and
 # SIGINT then resume, the default run) are exercised here by the shorter H5Resume,
 # StudyRunner and RunCli tests.
