@@ -48,12 +48,14 @@ struct State {
     return *this;
   }
 
-  /// this = y + d a, element by element the same rounding as `*this = y; axpy(a, d)`, in
-  /// one pass (the RK4 stage points; a copy then an out-of-line axpy cost 8 % more
-  /// instructions per FK integration), and R = R(q) of the unnormalised stage quaternion.
+  /// The RK4 stage point for the right-hand side: q, n and m of y + d a, element by
+  /// element the same rounding as `*this = y; axpy(a, d)`, in one pass (a copy then an
+  /// out-of-line axpy cost 8 % more instructions per FK integration), and R = R(q) of the
+  /// unnormalised stage quaternion. p and U, which rhs() does not read, are not formed
+  /// (left as they were: 10 of a step's ~725 flops, bit-identical results).
   template <class H>
-  [[gnu::always_inline]] void assign_axpy(const State& y, H a, const State& d) {
-    p = y.p + d.p * a; q = y.q + d.q * a; n = y.n + d.n * a; m = y.m + d.m * a; U = y.U + d.U * a;
+  [[gnu::always_inline]] void assign_stage(const State& y, H a, const State& d) {
+    q = y.q + d.q * a; n = y.n + d.n * a; m = y.m + d.m * a;
     R = quat_to_rotation(q);
   }
 
@@ -134,7 +136,7 @@ inline void step_body(Integrator method, const RegionParams<T>& P, const H& h, S
   const auto f = [&Pl](const State<T>& s, State<T>* ds) { rhs(Pl, s, ds); };
   const auto add = [](State<T>* s, const H& a, const State<T>& d) { s->axpy(a, d); };
   const auto stage = [](State<T>* t, const State<T>& s, const H& a, const State<T>& d) {
-    t->assign_axpy(s, a, d);
+    t->assign_stage(s, a, d);
   };
   if (method == Integrator::euler) {
     numerics::euler_step(hl, y, k1, f, add);

@@ -146,8 +146,10 @@ def test_output_errors(small, tmp_path):
 
 
 def test_keyboard_interrupt_leaves_resumable_partial(cli, source_dir, tmp_path):
-    # A study that takes a few seconds on one thread (14,880 points).
-    study = source_dir / "configs" / "studies" / "discrepancy.yaml"
+    # A study long enough to be interrupted 0.3 s in: 80,000 points, about 1.2 s on one
+    # thread (the shipped discrepancy study, 14,880 points, now takes 0.4 s and a run
+    # could finish first).
+    study = source_dir / "tests" / "data" / "studies" / "cli_long_mpi.yaml"
     out = tmp_path / "k.h5"
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
