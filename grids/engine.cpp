@@ -576,7 +576,12 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       }
     }
     if (have_guess && !ok) {
-      sol = solve_ik(*robot, *w.iws, ic, &guess, opt);
+      // Without the solve's own cold fallback: the cold start below is the same pipeline
+      // (it ran twice for a failed warm start: small_ik 98.8 -> 82.5 integrations per
+      // point, every other output bit-identical).
+      IkOptions wo = opt;
+      wo.cold_fallback = false;
+      sol = solve_ik(*robot, *w.iws, ic, &guess, wo);
       iterations += sol.summary.iterations, integrations += sol.summary.integrations;
       ok = sol.summary.ok();
     }
