@@ -504,9 +504,8 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   detail::FkChain cmd_chain, stiff_chain;
   const std::vector<double>& row_values = axes[A - 1].values[0];
   auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
-  std::size_t jj = 0;  // the point being solved (for fk_at)
-  // FK of `c` on the point's robot along `chain` (solve_chained_fk).
-  auto fk_at = [&](const Robot& robot, const Conditions& c, detail::FkChain* chain) {
+  // FK of `c` at point j on the point's robot along `chain` (solve_chained_fk).
+  auto fk_at = [&](std::size_t j, const Robot& robot, const Conditions& c, detail::FkChain* chain) {
     ResolvedConditions rc;
     std::string err;
     if (!resolve_conditions(robot, c, &rc, &err)) {
@@ -514,12 +513,11 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       return FkSolution{};
     }
     int iterations = 0, integrations = 0;
-    return solve_chained_fk(robot, w.iws->fk, rc, FkOutputs{}, row_value(jj), row_value(jj + 1), false,
+    return solve_chained_fk(robot, w.iws->fk, rc, FkOutputs{}, row_value(j), row_value(j + 1), false,
                             chain, &iterations, &integrations);
   };
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
-    jj = j;
     for (const Columns::Zip& z : C.zips) put1(z.var, j, axes[z.axis].values[z.param][w.idx[z.axis]]);
     std::size_t design = 0;
     const Robot* robot = point_robot(w, &design);
@@ -638,7 +636,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     if ((C.compliance >= 0 || need_loads) && ok) {
       // The tip compliance and rod loads at the IK solution: the FK at the IK actuation
       // (chained along the row), then the implicit-function compliance as in FK studies.
-      const FkSolution f = fk_at(*robot, sol.fk_conditions(ic.loads), &stiff_chain);
+      const FkSolution f = fk_at(j, *robot, sol.fk_conditions(ic.loads), &stiff_chain);
       if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
       store_rod_loads(C, C.vpp, *robot, f.summary.ok() ? &f : nullptr, study_.solver, out, j);
       if (f.summary.ok()) {
@@ -667,7 +665,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
         fc.feed = cc.feed;
         fc.base_rotation = cc.base_rotation;
         fc.loads = ic.loads;
-        const FkSolution f = fk_at(*robot, fc, &cmd_chain);
+        const FkSolution f = fk_at(j, *robot, fc, &cmd_chain);
         if (f.summary.ok()) {
           const Pose& reached = frame_pose(f);
           put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
@@ -813,23 +811,29 @@ std::optional<FkGuess> Engine::row_start_guess(std::size_t row, Worker& w) const
   return g;
 }
 
+const Robot* Engine::fk_point_problem(Worker& w, std::size_t* design, ResolvedConditions* rc) const {
+  const Robot* robot = point_robot(w, design);
+  if (robot == nullptr) return nullptr;
+  if (w.ws_design != *design) {
+    shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
+    w.ws_design = *design;
+  }
+  Conditions cond = study_.conditions;
+  apply_conditions(*robot, w.idx, &cond);
+  std::string err;
+  if (!resolve_conditions(*robot, cond, rc, &err)) return nullptr;
+  return robot;
+}
+
 std::optional<FkGuess> Engine::row_start(std::size_t row, Worker& w) const {
   const std::optional<FkGuess> g = row_start_guess(row, w);
   const std::size_t A = study_.axes.size();
   w.idx.assign(A, 0);
   unravel(row, study_.axes, A - 1, &w.idx);
   std::size_t design = 0;
-  const Robot* robot = point_robot(w, &design);
-  if (robot == nullptr) return std::nullopt;
-  if (w.ws_design != design) {
-    shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
-    w.ws_design = design;
-  }
-  Conditions cond = study_.conditions;
-  apply_conditions(*robot, w.idx, &cond);
   ResolvedConditions rc;
-  std::string err;
-  if (!resolve_conditions(*robot, cond, &rc, &err)) return std::nullopt;
+  const Robot* robot = fk_point_problem(w, &design, &rc);
+  if (robot == nullptr) return std::nullopt;
   int iterations = 0, integrations = 0;
   FkSolution sol = solve_fk_point(*robot, w.ws, rc, fk_outputs_, g ? &*g : nullptr, &iterations, &integrations);
   if (!sol.summary.ok()) return std::nullopt;
@@ -892,16 +896,14 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       if (j == 0 && w.starts) w.starts->put(row, first_of_last_outer(row), std::nullopt);
     };
 
-    // The robot of this point (a design combination) and its scales in the workspace.
+    // The robot of this point (a design combination), its scales in the workspace and its
+    // conditions: the same setup as a row start's (row_start()), so that the two agree.
     std::size_t design = 0;
-    const Robot* robot = point_robot(w, &design);
+    ResolvedConditions rc;
+    const Robot* robot = fk_point_problem(w, &design, &rc);
     if (robot == nullptr) {
-      invalid();
+      invalid();  // resets the chain, predictor included
       continue;
-    }
-    if (w.ws_design != design) {
-      shooting_scales(*robot, &w.ws.xscale, &w.ws.rscale);
-      w.ws_design = design;
     }
     if (design != prev_design && chain.have && j > 0) {
       // The guess's residual belongs to another robot: keep only x and the Jacobian.
@@ -913,15 +915,6 @@ void Engine::solve_row(std::size_t row, Worker& w, RowResult* out) const {
       chain.drift.reset();
     }
     prev_design = design;
-
-    Conditions cond = study_.conditions;
-    apply_conditions(*robot, w.idx, &cond);
-    ResolvedConditions rc;
-    std::string err;
-    if (!resolve_conditions(*robot, cond, &rc, &err)) {
-      invalid();
-      continue;
-    }
 
     // Warm start from the previous point (at j = 0: the previous row's first point); else
     // cold, then continuation; the chain moves on to the next point.

@@ -210,6 +210,10 @@ class Engine {
                         RowResult* out, std::size_t j) const;
   /// The robot of the point at w.idx (nullptr for an invalid design) and its design index.
   const Robot* point_robot(Worker& w, std::size_t* design) const;
+  /// The FK problem of point w.idx: its robot (point_robot()), that robot's shooting scales
+  /// in w.ws, and its resolved conditions in *rc. Null when the design or the conditions
+  /// are invalid. Shared by the FK row loop and row_start(), which must agree to the bit.
+  const Robot* fk_point_problem(Worker& w, std::size_t* design, ResolvedConditions* rc) const;
   IkConditions ik_conditions(const Robot& robot, const std::vector<std::size_t>& idx) const;
   RunSummary run_impl(const std::vector<std::size_t>* rows, const RowSource* next, std::size_t rows_total,
                       const EngineOptions& options, const RowSink& sink, const ProgressFn& progress,

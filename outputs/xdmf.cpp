@@ -169,7 +169,26 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
   if (result.connectivity_in_h5) write_connectivity_dataset(h5_path, s, sample_dim, K);
 
   const std::vector<std::size_t> adims = axis_dims(s);
+  // Each inline axis attribute's values, formatted once (snprintf per point was most of
+  // the sidecar's time) and then repeated per point.
+  const bool inline_axes = options.axis_attributes && N <= options.inline_limit;
+  std::vector<std::vector<std::string>> axis_text(inline_axes ? s.axes.size() : 0);
+  std::size_t axis_bytes = 0;  // an upper bound of the inline axis attributes' text
+  for (std::size_t ai = 0; ai < axis_text.size(); ++ai) {
+    std::size_t longest = 0;
+    for (std::size_t v = 0; v < adims[ai]; ++v) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, " %.17g", s.axes[ai].values[v]);
+      axis_text[ai].emplace_back(buf);
+      longest = std::max(longest, axis_text[ai].back().size());
+    }
+    axis_bytes += N * (longest + 1) + 1024;
+  }
+  const std::size_t index_chars = std::to_string(N * K).size() + 1;  // the largest node index, a space
+  // The whole text in one allocation: growing a string of several MB copied it (memmove
+  // was a quarter of the sidecar's time on configs/studies/workspace.yaml).
   std::string x;
+  x.reserve(8192 + (result.connectivity_in_h5 ? 0 : N * (10 + K * index_chars)) + axis_bytes);
   x += "<?xml version=\"1.0\" ?>\n";
   x += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
   x += "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
@@ -187,7 +206,6 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
          "\" NumberType=\"Int\" Precision=\"4\" Format=\"XML\">\n";
     // Node indices by std::to_chars (the same digits as std::to_string), into the text
     // directly: per number a std::string was 17 % of a workspace study's run.
-    x.reserve(x.size() + N * (10 + K * 8));
     char buf[24];
     for (std::size_t p = 0; p < N; ++p) {
       x += "         ";
@@ -246,14 +264,7 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
       x += "      <Attribute Name=\"" + xml_escape(a.name) + "\" AttributeType=\"Scalar\" Center=\"Cell\">\n";
       x += "        <DataItem Dimensions=\"" + dims_text(adims) +
            "\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">\n         ";
-      // Each of the axis's values formatted once (snprintf per point was most of the
-      // sidecar's time), then repeated.
-      std::vector<std::string> text(adims[ai]);
-      for (std::size_t v = 0; v < adims[ai]; ++v) {
-        char buf[32];
-        std::snprintf(buf, sizeof buf, " %.17g", a.values[v]);
-        text[v] = buf;
-      }
+      const std::vector<std::string>& text = axis_text[ai];
       for (std::size_t p = 0; p < N; ++p) {
         x += text[(p / stride) % adims[ai]];
         if (p % 16 == 15 && p + 1 < N) x += "\n         ";

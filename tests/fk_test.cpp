@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "core/model/vcm.hpp"
 #include "core/solvers/cc.hpp"
 #include "core/solvers/fk.hpp"
 #include "core/model/robot.hpp"
@@ -140,6 +141,8 @@ TEST_P(RigidLimit, VcmTendsToCcAsRodsBecomeRigid) {
 INSTANTIATE_TEST_SUITE_P(Segments, RigidLimit, ::testing::Values(2, 3));
 
 TEST(FkEquilibrium, BaseForceAndMomentBalanceAllExternalLoads) {
+  // n' = -f_e is integrated in the world frame, where RK4 is exact for it: the base force
+  // balances the loads to round-off at any step count, not only at fine steps.
   const Robot robot(paper_robot_spec());
   Workspace ws(robot);
   Conditions c = bend({40 * kDeg, 70 * kDeg}, {10 * kDeg, 200 * kDeg});
@@ -150,12 +153,55 @@ TEST(FkEquilibrium, BaseForceAndMomentBalanceAllExternalLoads) {
   c.loads.ring_force = {Eigen::Vector3d(0.1, 0, 0.02), Eigen::Vector3d(0, -0.05, 0.03)};
   c.loads.ring_moment = {Eigen::Vector3d(0, 0.001, 0), Eigen::Vector3d(0.0005, 0, 0)};
   c.loads.distributed_force = {0, 0.3, 0};  // [N/m]
-  const FkSolution sol = solve_fk(robot, ws, c, nullptr, fine_options(200));
-  ASSERT_TRUE(sol.summary.ok()) << sol.summary.message;
   const double flex = 40e-3 + 68e-3;
   const Eigen::Vector3d total = c.loads.tip_force + c.loads.ring_force[0] + c.loads.ring_force[1] +
                                 c.loads.distributed_force * flex;
-  EXPECT_LT((sol.n0 - total).norm(), 1e-12 * total.norm());
+  for (const int steps : {4, 16, 200}) {
+    const FkSolution sol = solve_fk(robot, ws, c, nullptr, fine_options(steps));
+    ASSERT_TRUE(sol.summary.ok()) << steps << " steps: " << sol.summary.message;
+    EXPECT_LT((sol.n0 - total).norm(), 1e-12 * total.norm()) << steps << " steps";
+  }
+}
+
+TEST(VcmRhs, BodyFrameMomentRateIsTheWorldBalanceLaw) {
+  // rhs() integrates mb = R^T m. Its rate must be the world law (eq. 20)
+  // m' = -p' x n - l_e - R (u x sum r x f) seen through m' = (R mb)' = R (u x mb + mb').
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    RegionParams<double> P;
+    P.bending = 0.02 * (1.5 + U(rng));
+    P.shear = 300.0 * (1.5 + U(rng));
+    P.inv_bending = 1.0 / P.bending;
+    P.half_inv_bending = 0.5 / P.bending;
+    P.inv_shear = 1.0 / P.shear;
+    P.b_xy = Eigen::Vector2d(U(rng), U(rng)) * 0.01;
+    P.g_rsum = Eigen::Vector2d(U(rng), U(rng)) * 0.2;
+    P.f_e = Eigen::Vector3d(U(rng), U(rng), U(rng));
+    P.l_e = trial % 2 ? Eigen::Vector3d(Eigen::Vector3d(U(rng), U(rng), U(rng)) * 0.01) : Eigen::Vector3d::Zero();
+    P.has_l_e = !P.l_e.isZero(0.0);
+    State<double> y;
+    y.p = Eigen::Vector3d(U(rng), U(rng), U(rng));
+    const Eigen::Quaterniond q = Eigen::Quaterniond(U(rng), U(rng), U(rng), U(rng)).normalized();
+    y.set_rotation(q.toRotationMatrix());
+    const Eigen::Vector3d n_w(U(rng), U(rng), U(rng)), m_w = Eigen::Vector3d(U(rng), U(rng), U(rng)) * 0.01;
+    y.set_world_load(n_w, m_w);
+    y.U.setZero();
+    State<double> dy;
+    rhs(P, y, &dy);
+    const Eigen::Matrix3d& R = y.R;
+    const Eigen::Vector3d nb = R.transpose() * n_w, mb = R.transpose() * m_w;
+    const Eigen::Vector3d v(nb.x() / P.shear, nb.y() / P.shear, 1.0);
+    const Eigen::Vector3d u(mb.x() / P.bending, mb.y() / P.bending, 0.0);
+    const Eigen::Vector3d dp = R * v;
+    const Eigen::Vector3d b = rod_moment_body(P, v);
+    const Eigen::Vector3d dm_world = -dp.cross(n_w) - P.l_e - R * u.cross(b);
+    EXPECT_LT((R * (u.cross(y.mb) + dy.mb) - dm_world).norm(), 1e-13 * (1.0 + dm_world.norm())) << trial;
+    EXPECT_LT((dy.p - dp).norm(), 1e-14) << trial;
+    EXPECT_EQ(dy.n, Eigen::Vector3d(-P.f_e)) << trial;
+    EXPECT_LT((dy.U - u.head<2>()).norm(), 1e-12 * u.norm()) << trial;
+    EXPECT_LT((y.m_world() - m_w).norm(), 1e-15) << trial;
+  }
 }
 
 TEST(FkEquilibrium, TotalBaseMomentEqualsMomentOfTipLoad) {

@@ -41,6 +41,18 @@ std::uint8_t status(const Engine& e, const RowResult& r, const char* name, std::
   return r.columns[e.layout().index(name)].u8[j];
 }
 
+/// Point j's rod displacements agree within 1e-9 m between two runs of the same study
+/// (engines a and b: e.g. warm and cold starts).
+void expect_same_rod_displacements(const Engine& a, const RowResult& ra, const Engine& b, const RowResult& rb,
+                                   std::size_t j) {
+  const int nr = a.layout().values_per_point(a.layout().index("rod_displacement"));
+  ASSERT_GT(nr, 0);
+  for (int k = 0; k < nr; ++k) {
+    EXPECT_NEAR(values(a, ra, "rod_displacement", j)[k], values(b, rb, "rod_displacement", j)[k], 1e-9)
+        << "point " << j << " rod " << k;
+  }
+}
+
 /// The conditions a point's stored actuation commands: `prefix` "" (VC) or "cc_" (CC);
 /// feed and base rotation from their columns, or the point's fixed values when they are
 /// not outputs; the point's loads.
@@ -461,7 +473,6 @@ outputs: {rod_displacements: true}
   const std::size_t L = warm.study().row_length();
   const int vi = warm.layout().index("integrations");
   ASSERT_GE(vi, 0);
-  const int nr = warm.layout().values_per_point(warm.layout().index("rod_displacement"));
   double sum_warm = 0, sum_cold = 0;
   int converged = 0, unreachable = 0;
   for (const auto& [row, r] : a) {
@@ -474,9 +485,7 @@ outputs: {rod_displacements: true}
         sum_warm += r.columns[vi].i32[j];
         sum_cold += c.columns[vi].i32[j];
         EXPECT_LE(*values(warm, r, "position_error", j), 1e-9);
-        for (int k = 0; k < nr; ++k) {
-          EXPECT_NEAR(values(warm, r, "rod_displacement", j)[k], values(cold, c, "rod_displacement", j)[k], 1e-9);
-        }
+        expect_same_rod_displacements(warm, r, cold, c, j);
         EXPECT_NEAR(*values(warm, r, "feed", j), *values(cold, c, "feed", j), 1e-8);
         EXPECT_NEAR(*values(warm, r, "base_rotation", j), *values(cold, c, "base_rotation", j), 1e-6);
       } else {
@@ -511,15 +520,12 @@ outputs: {rod_displacements: true}
   const auto a = run_rows(warm, Backend::tbb, 1);
   const auto b = run_rows(cold, Backend::tbb, 2);
   const int vi = warm.layout().index("integrations");
-  const int nr = warm.layout().values_per_point(warm.layout().index("rod_displacement"));
   long points = 0, integrations = 0;
   for (const auto& [row, r] : a) {
     for (std::size_t j = 0; j < 31; ++j) {
       ASSERT_EQ(status(warm, r, "status", j), 0) << "row " << row << " point " << j;
       ASSERT_EQ(status(cold, b.at(row), "status", j), 0);
-      for (int k = 0; k < nr; ++k) {
-        EXPECT_NEAR(values(warm, r, "rod_displacement", j)[k], values(cold, b.at(row), "rod_displacement", j)[k], 1e-9);
-      }
+      expect_same_rod_displacements(warm, r, cold, b.at(row), j);
       if (j > 0) ++points, integrations += r.columns[vi].i32[j];
     }
   }

@@ -122,10 +122,10 @@ TEST(RodLoads, RingTransmitsTheMomentOfItsRodForcesAndTheDistalPartBalances) {
   ASSERT_TRUE(detail::shoot<double>(robot, sol.conditions, opt.integrator, opt.steps_per_region, sol.x.data(),
                                     r.data(), &tip, nullptr, params, sc, observe));
   ASSERT_TRUE(have_plus);
-  const Eigen::Vector3d jump = minus.R.transpose() * (plus.m - minus.m);
+  const Eigen::Vector3d jump = minus.R.transpose() * (plus.m_world() - minus.m_world());
   const Eigen::Vector3d ring = axial_moment(robot, L, 0);
   EXPECT_LT((jump - ring).norm(), 1e-10 * ring.norm());
-  const Eigen::Vector3d distal = plus.m + plus.R * axial_moment(robot, L, 1);
+  const Eigen::Vector3d distal = plus.m_world() + plus.R * axial_moment(robot, L, 1);
   const Eigen::Vector3d expect = (sol.tip.p - plus.p).cross(c.loads.tip_force) + c.loads.tip_moment;
   EXPECT_LT((distal - expect).norm(), 1e-9 * expect.norm());
 }

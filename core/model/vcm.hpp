@@ -18,18 +18,28 @@ namespace vcmap {
 /// Integration scheme for the fixed-step ODE solve.
 enum class Integrator { rk4, euler };
 
-/// State along the arc length s (docs/model.md §5.1): p, R in world; n, m internal force and
-/// moment in world (m excludes the rod forces' moment about the axis); U accumulated
-/// body curvature (drives the rod length condition). The rotation is integrated as the
-/// unit quaternion q (core/numerics/so3.hpp); R = R(q) is kept alongside for the
-/// right-hand side and the readers. Set the rotation with set_rotation(), never R alone.
+/// State along the arc length s (docs/model.md §5.1): p, R and the internal force n in
+/// world; the internal moment in the body frame, mb = R^T m (m excludes the rod forces'
+/// moment about the axis); U accumulated body curvature (drives the rod length
+/// condition). The rotation is integrated as the unit quaternion q (core/numerics/so3.hpp);
+/// R = R(q) is kept alongside for the right-hand side and the readers. Set the rotation
+/// with set_rotation(), never R alone; set or read the world moment with set_world_load()
+/// and m_world() (they need R, so after set_rotation()).
+///
+/// Why these frames. n' = -f_e is constant per region, so RK4 integrates the world force
+/// exactly and the base force balances the external loads to round-off (a body-frame
+/// force, nb' = -u x nb, would balance them only to the discretization error: 1e-7 at 16
+/// steps). The moment in the body frame gives the curvature without R (u_xy = mb_xy / EI),
+/// so the quaternion's rate no longer waits for R = R(q) and R^T m at every stage, and the
+/// world cross product p' x n and R (u x b) become one body-frame sum. One scalar
+/// integration 4.35 -> 3.9 us (README, Performance).
 template <class T>
 struct State {
   Vec3<T> p;  ///< position of the central axis [m]
   Vec4<T> q;  ///< unit quaternion (w, x, y, z) of R: the integrated rotation
   Mat3<T> R;  ///< orientation of the cross-section frame, R(q) (in a derivative k: unused)
-  Vec3<T> n;  ///< internal force [N]
-  Vec3<T> m;  ///< internal moment without rod forces' moment [N m]
+  Vec3<T> n;   ///< internal force, world [N]
+  Vec3<T> mb;  ///< internal moment without rod forces' moment, body frame, R^T m [N m]
   Vec2<T> U;  ///< integral of [u_x, u_y] over s [rad]
 
   /// Starts the integration at rotation R0 (a rotation matrix): R = R0, q its quaternion.
@@ -38,24 +48,32 @@ struct State {
     q = quat_from_rotation(R0);
   }
 
+  /// Sets the internal force and moment from their world values (R must be set).
+  void set_world_load(const Vec3<T>& n_w, const Vec3<T>& m_w) {
+    n = n_w;
+    mb = R.transpose() * m_w;
+  }
+  /// The internal moment (without the rod forces' moment) in world, R mb.
+  Vec3<T> m_world() const { return R * mb; }
+
   /// this += d a, for a step length a of scalar type H (double, or dual for the IK's stem).
   /// `a` by value: a reference could alias the state, and the compiler would then reload
   /// it after every store (measured: the RK4 step 70 % more instructions). R is not
   /// touched: the step refreshes it from q (finish_step).
   template <class H>
   [[gnu::always_inline]] State& axpy(H a, const State& d) {
-    p += d.p * a; q += d.q * a; n += d.n * a; m += d.m * a; U += d.U * a;
+    p += d.p * a; q += d.q * a; n += d.n * a; mb += d.mb * a; U += d.U * a;
     return *this;
   }
 
-  /// The RK4 stage point for the right-hand side: q, n and m of y + d a, element by
+  /// The RK4 stage point for the right-hand side: q, n and mb of y + d a, element by
   /// element the same rounding as `*this = y; axpy(a, d)`, in one pass (a copy then an
   /// out-of-line axpy cost 8 % more instructions per FK integration), and R = R(q) of the
   /// unnormalised stage quaternion. p and U, which rhs() does not read, are not formed
   /// (left as they were: 10 of a step's ~725 flops, bit-identical results).
   template <class H>
   [[gnu::always_inline]] void assign_stage(const State& y, H a, const State& d) {
-    q = y.q + d.q * a; n = y.n + d.n * a; m = y.m + d.m * a;
+    q = y.q + d.q * a; n = y.n + d.n * a; mb = y.mb + d.mb * a;
     R = quat_to_rotation(q);
   }
 
@@ -78,16 +96,17 @@ struct RegionParams {
   Eigen::Vector2d g_rsum;    ///< sum_{k>=i} GA_k sum_j r_kj (xy) [N m]
   Eigen::Vector3d f_e;       ///< distributed force [N/m], world
   Eigen::Vector3d l_e;       ///< distributed moment [N], world
+  bool has_l_e = false;      ///< l_e nonzero (else the right-hand side skips R^T l_e)
 };
 
 /// Body-frame shear strain and curvature of the central axis (eq. 21-22, 31).
 template <class T>
 [[gnu::always_inline]] inline void strains(const RegionParams<T>& P, const State<T>& y, Vec3<T>* v,
                                            Vec3<T>* u) {
-  const Vec3<T> nb = y.R.transpose() * y.n;
-  const Vec3<T> mb = y.R.transpose() * y.m;
-  *v = Vec3<T>(nb.x() * P.inv_shear, nb.y() * P.inv_shear, T(1.0));
-  *u = Vec3<T>(mb.x() * P.inv_bending, mb.y() * P.inv_bending, T(0.0));
+  const T nbx = y.R(0, 0) * y.n[0] + y.R(1, 0) * y.n[1] + y.R(2, 0) * y.n[2];
+  const T nby = y.R(0, 1) * y.n[0] + y.R(1, 1) * y.n[1] + y.R(2, 1) * y.n[2];
+  *v = Vec3<T>(nbx * P.inv_shear, nby * P.inv_shear, T(1.0));
+  *u = Vec3<T>(y.mb.x() * P.inv_bending, y.mb.y() * P.inv_bending, T(0.0));
 }
 
 /// Body-frame sum over the present rods of r_kj x f_kj (eq. 20 with f = K_E vt).
@@ -96,17 +115,20 @@ template <class T>
   return Vec3<T>(P.b_xy.x(), P.b_xy.y(), P.g_rsum.x() * v.y() - P.g_rsum.y() * v.x());
 }
 
-/// dy/ds of docs/model.md §5 in region P.
+/// dy/ds of docs/model.md §5 in region P, with the moment in the body frame:
+///   p' = R v, q' = 1/2 q (0, u), n' = -f_e, U' = u_xy,
+///   mb' = -u x mb - v x nb - u x b - R^T l_e,   nb = R^T n,
+/// the world equation m' = -p' x n - l_e - R (u x b) (eq. 20) with m = R mb, R' = R hat(u)
+/// and p' x n = R (v x nb). v = [nb_xy / GA, 1] and u = [mb_xy / EI, 0] (eq. 21-22, 31);
+/// b = sum r x f in the body frame (rod_moment_body). (v x nb)_z = vx nby - vy nbx is zero
+/// (v_xy is nb_xy scaled) and is not formed.
 template <class T>
 inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
-  // strains() by hand, with only what is used: the body x, y of R^T n and R^T m (v_z = 1
-  // and u_z = 0 are fixed), u/2 beside u for the quaternion rate, and the products with
-  // the fixed 1 and 0 dropped (R v, u x b).
   const Mat3<T>& R = y.R;
-  const T nbx = R(0, 0) * y.n[0] + R(1, 0) * y.n[1] + R(2, 0) * y.n[2];
+  const T nbx = R(0, 0) * y.n[0] + R(1, 0) * y.n[1] + R(2, 0) * y.n[2];  // nb = R^T n
   const T nby = R(0, 1) * y.n[0] + R(1, 1) * y.n[1] + R(2, 1) * y.n[2];
-  const T mbx = R(0, 0) * y.m[0] + R(1, 0) * y.m[1] + R(2, 0) * y.m[2];
-  const T mby = R(0, 1) * y.m[0] + R(1, 1) * y.m[1] + R(2, 1) * y.m[2];
+  const T nbz = R(0, 2) * y.n[0] + R(1, 2) * y.n[1] + R(2, 2) * y.n[2];
+  const T mbx = y.mb[0], mby = y.mb[1], mbz = y.mb[2];
   const T vx = nbx * P.inv_shear, vy = nby * P.inv_shear;
   const T ux = mbx * P.inv_bending, uy = mby * P.inv_bending;
   dy->p = R.col(2) + R.col(0) * vx + R.col(1) * vy;  // p' = R v, v = [vx, vy, 1]  (eq. 4)
@@ -114,12 +136,15 @@ inline void rhs(const RegionParams<T>& P, const State<T>& y, State<T>* dy) {
   const T a = mbx * P.half_inv_bending, c = mby * P.half_inv_bending;
   dy->q = Vec4<T>(-(y.q[1] * a + y.q[2] * c), y.q[0] * a - y.q[3] * c,
                   y.q[0] * c + y.q[3] * a, y.q[1] * c - y.q[2] * a);
-  dy->n = -P.f_e.template cast<T>();                 // n' = -f_e         (eq. 17)
-  // b = sum r x f in the body frame (rod_moment_body), u x b with u_z = 0
+  // u x b with u_z = 0 (b_z from rod_moment_body)
   const T bz = P.g_rsum.x() * vy - P.g_rsum.y() * vx;
-  const Vec3<T> uxb(uy * bz, -(ux * bz), ux * P.b_xy.y() - uy * P.b_xy.x());
-  // m' = -p' x n - l_e - R (u x sum r x f)         (eq. 20, Jacobi identity)
-  dy->m = -dy->p.cross(y.n) - P.l_e.template cast<T>() - R * uxb;
+  const T uxb_z = ux * P.b_xy.y() - uy * P.b_xy.x();
+  dy->n = -P.f_e.template cast<T>();                 // n' = -f_e         (eq. 17)
+  // mb' = -(u x mb) - (v x nb) - (u x b), v x nb = (vy nbz - nby, nbx - vx nbz, 0)
+  dy->mb = Vec3<T>(-(uy * mbz + (vy * nbz - nby) + uy * bz),
+                   ux * mbz - (nbx - vx * nbz) + ux * bz,
+                   uy * mbx - ux * mby - uxb_z);
+  if (P.has_l_e) dy->mb -= R.transpose() * P.l_e.template cast<T>();
   dy->U = Vec2<T>(ux, uy);                           // U' = u_xy
 }
 
@@ -214,6 +239,7 @@ inline RegionParams<T> region_params(const Robot& robot, const ResolvedCondition
   }
   P.f_e = rc.f_e;
   P.l_e = rc.l_e;
+  P.has_l_e = !rc.l_e.isZero(0.0);
   return P;
 }
 
@@ -226,7 +252,7 @@ struct StepScratch {
 
 /// Receives every node of a forward integration (for shapes and diagnostics).
 /// `region` 0 is the stem; nodes include both ends of each region. An integration records
-/// s, region, p, R, n and m only; dp and u are derived by complete_nodes() for the one
+/// s, region, p, R, n and mb only; dp, u and m are derived by complete_nodes() for the one
 /// integration whose nodes are used (every integration of a solve records, since which one
 /// converges is known only afterwards).
 struct NodeRecord {
@@ -234,14 +260,15 @@ struct NodeRecord {
   int region = 0;
   Eigen::Vector3d p, dp;        ///< position and p' = R v (dp: after complete_nodes)
   Eigen::Matrix3d R;
-  Eigen::Vector3d n, m;         ///< internal force and moment, world
+  Eigen::Vector3d n, mb;        ///< internal force (world) and moment (body frame), as in State
+  Eigen::Vector3d m;            ///< internal moment, world, R mb (after complete_nodes)
   Eigen::Vector2d u;            ///< body curvature [1/m] (after complete_nodes)
 };
 
-/// Fills dp = R v and u of every node from its R, n and m (strains(), the right-hand
-/// side's own formulas, so the values are those the integration had). strains()'s
-/// expressions on the node's own members: a copy into a State first cost a store-forwarding
-/// stall per node (perf: a third of outputs_from_nodes), for the same bits.
+/// Fills dp = R v, u and m = R mb of every node from its R, n and mb (strains(),
+/// the right-hand side's own formulas, so the values are those the integration had).
+/// strains()'s expressions on the node's own members: a copy into a State first cost a
+/// store-forwarding stall per node (perf: a third of outputs_from_nodes), for the same bits.
 inline void complete_nodes(const Robot& robot, std::vector<NodeRecord>* nodes) {
   double inv_bending = 0, inv_shear = 0;
   int region = -1;
@@ -252,10 +279,10 @@ inline void complete_nodes(const Robot& robot, std::vector<NodeRecord>* nodes) {
       inv_shear = 1.0 / robot.region(region).shear;
     }
     const Vec3<double> nb = nd.R.transpose() * nd.n;
-    const Vec3<double> mb = nd.R.transpose() * nd.m;
     const Vec3<double> v(nb.x() * inv_shear, nb.y() * inv_shear, 1.0);
     nd.dp = nd.R * v;
-    nd.u = Eigen::Vector2d(mb.x() * inv_bending, mb.y() * inv_bending);
+    nd.u = Eigen::Vector2d(nd.mb.x() * inv_bending, nd.mb.y() * inv_bending);
+    nd.m = nd.R * nd.mb;
   }
 }
 

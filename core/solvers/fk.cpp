@@ -116,7 +116,7 @@ bool jacobian_chunk(const Robot& robot, const ResolvedConditions& rc, const FkOp
       yv.p[a] = tip_state.p[a].v;
       for (int b = 0; b < 3; ++b) yv.R(a, b) = tip_state.R(a, b).v;
     }
-    yv.n.setZero(); yv.m.setZero(); yv.U.setZero();
+    yv.n.setZero(); yv.mb.setZero(); yv.U.setZero();
     if (tip) *tip = tip_pose_of(robot, yv);
     if (dtip) {
       const double Lee = robot.end_effector_length();
@@ -216,7 +216,7 @@ struct NodeObserver {
     rec.p = y.p;
     rec.R = y.R;
     rec.n = y.n;
-    rec.m = y.m;
+    rec.mb = y.mb;
   }
 };
 

@@ -68,7 +68,7 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
   const Eigen::Vector3d M_n = rc.ring_moment[n - 1] + lever.cross(rc.tip_force) + rc.tip_moment;
   Vec3<T> v, u;
   strains(b.params[n], y, &v, &u);  // proximal-side shear from n-
-  y.m = M_n.template cast<T>() - y.R * segment_rod_moment_body<T>(robot, n - 1, b.mu[n - 1], v);
+  y.mb = y.R.transpose() * M_n.template cast<T>() - segment_rod_moment_body<T>(robot, n - 1, b.mu[n - 1], v);
   for (int i = n; i >= 1; --i) {
     b.U_ring[i - 1] = y.U;
     const double h = -robot.region(i).length / steps;
@@ -81,8 +81,8 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
       const int seg = i - 2;
       y.n += rc.ring_force[seg].template cast<T>();
       strains(b.params[i - 1], y, &v, &u);
-      y.m += rc.ring_moment[seg].template cast<T>() -
-             y.R * segment_rod_moment_body<T>(robot, seg, b.mu[seg], v);
+      y.mb += y.R.transpose() * rc.ring_moment[seg].template cast<T>() -
+              segment_rod_moment_body<T>(robot, seg, b.mu[seg], v);
     }
   }
   // The stem: its length l is an unknown, so is the step h = -l / steps.
@@ -124,8 +124,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
   State<T> y;
   y.p.setZero();
   y.set_rotation(rot_z(phi));
-  y.n = Vec3<T>(x[0], x[1], x[2]);
-  y.m = Vec3<T>(x[3], x[4], x[5]);
+  y.set_world_load(Vec3<T>(x[0], x[1], x[2]), Vec3<T>(x[3], x[4], x[5]));
   y.U.setZero();
   const T h0 = feed * (1.0 / steps);
   for (int k = 0; k < steps; ++k) {
@@ -144,7 +143,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
     res[7 + 2 * seg] = rq.y();
     Vec3<T> v, u;
     strains(P, y, &v, &u);
-    const Vec3<T> Rb = y.R * segment_rod_moment_body<T>(robot, seg, f.mu[seg], v);
+    const Vec3<T> b = segment_rod_moment_body<T>(robot, seg, f.mu[seg], v);
     Vec3<T> F = rc.ring_force[seg].template cast<T>();
     Vec3<T> M = rc.ring_moment[seg].template cast<T>();
     if (i == n) {
@@ -152,7 +151,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
       F += rc.tip_force.template cast<T>();
       M += lever.cross(rc.tip_force.template cast<T>()) + rc.tip_moment.template cast<T>();
       const Vec3<T> rn = y.n - F;
-      const Vec3<T> rm = y.m - M + Rb;
+      const Vec3<T> rm = y.R * (y.mb + b) - M;
       for (int a = 0; a < 3; ++a) {
         res[a] = rn[a];
         res[3 + a] = rm[a];
@@ -160,7 +159,7 @@ bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator 
       *ring_n = y;
     } else {
       y.n -= F;
-      y.m += Rb - M;
+      y.mb += b - y.R.transpose() * M;
     }
   }
   for (int k = 0; k < 6 + 2 * n; ++k) {
@@ -428,10 +427,12 @@ class TipToBase {
   template <class T>
   void store_trial(const BackScratch<T>& b, const Eigen::VectorXd& z) {
     trial_.z = z;
+    const Vec3<T>& n_base = b.y.n;
+    const Vec3<T> m_base = b.y.m_world();  // the base's world m0
     for (int a = 0; a < 3; ++a) {
       trial_.p0[a] = value_of(b.y.p[a]);
-      trial_.n0[a] = value_of(b.y.n[a]);
-      trial_.m0[a] = value_of(b.y.m[a]);
+      trial_.n0[a] = value_of(n_base[a]);
+      trial_.m0[a] = value_of(m_base[a]);
       for (int c = 0; c < 3; ++c) trial_.R0(a, c) = value_of(b.y.R(a, c));
     }
     trial_.U0 = Eigen::Vector2d(value_of(b.y.U[0]), value_of(b.y.U[1]));

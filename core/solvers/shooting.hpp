@@ -35,8 +35,7 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
   State<T> y;
   y.p.setZero();
   y.set_rotation(rot_z(rc.base_rotation).template cast<T>());
-  y.n = Vec3<T>(x[0], x[1], x[2]);
-  y.m = Vec3<T>(x[3], x[4], x[5]);
+  y.set_world_load(Vec3<T>(x[0], x[1], x[2]), Vec3<T>(x[3], x[4], x[5]));
   y.U.setZero();
   double s = 0;
   for (int i = (rc.feed > 0 ? 0 : 1); i <= n; ++i) {
@@ -65,24 +64,24 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
     }
     Vec3<T> v, u;
     strains(P, y, &v, &u);  // proximal-side shear for the ending rods
-    const Vec3<T> Rb = y.R * segment_rod_moment_body<T>(robot, seg, mu[seg], v);
+    const Vec3<T> b = segment_rod_moment_body<T>(robot, seg, mu[seg], v);
     Vec3<T> F = rc.ring_force[seg].template cast<T>();
     Vec3<T> M = rc.ring_moment[seg].template cast<T>();
     if (i == n) {
-      // End-effector tip load acts on ring n (docs/model.md §6).
+      // End-effector tip load acts on ring n (docs/model.md §6). The residuals in world.
       const Vec3<T> lever = y.R.col(2) * robot.end_effector_length();
       F += rc.tip_force.template cast<T>();
       M += lever.cross(rc.tip_force.template cast<T>()) + rc.tip_moment.template cast<T>();
       const Vec3<T> rn = y.n - F;
-      const Vec3<T> rm = y.m - M + Rb;
+      const Vec3<T> rm = y.R * (y.mb + b) - M;
       for (int a = 0; a < 3; ++a) {
         res[a] = rn[a];
         res[3 + a] = rm[a];
       }
       *tip_state = y;
     } else {
-      y.n -= F;        // n+ = n- - F_i        (eq. 27)
-      y.m += Rb - M;   // m+ = m- - M_i + R sum r x f   (eq. 28)
+      y.n -= F;  // n+ = n- - F_i   (eq. 27); in the body frame mb+ = mb- - R^T M_i + sum r x f (eq. 28)
+      y.mb += b - y.R.transpose() * M;
     }
   }
   for (int k = 0; k < 6 + 2 * n; ++k) {
