@@ -311,6 +311,39 @@ TEST(FkWarmStart, WarmAndColdSolvesAgree) {
   }
 }
 
+TEST(FkWarmStart, AGuessFromAnotherStepCountIsSolvedAgain) {
+  // A guess carries its residual, which belongs to its own discretisation. Warm-started
+  // from a 4096-step solution, a 16-step (or Euler) solve must still solve its own
+  // equations: the tip of the cold solve, not the 4096-step tip (vcmap convergence).
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  Conditions c = bend({120 * kDeg, 150 * kDeg}, {30 * kDeg, 200 * kDeg});
+  c.feed = 80e-3;
+  c.loads.tip_force = {0, 0.392, 0};
+  FkOptions fine;
+  fine.steps_per_region = 4096;
+  fine.tolerance = 1e-12;
+  const FkSolution ref = solve_fk(robot, ws, c, nullptr, fine);
+  ASSERT_TRUE(ref.summary.ok()) << ref.summary.message;
+  EXPECT_EQ(ref.steps_per_region, 4096);
+  for (const Integrator method : {Integrator::rk4, Integrator::euler}) {
+    FkOptions o = fine;
+    o.integrator = method;
+    o.steps_per_region = method == Integrator::rk4 ? 16 : 640;
+    o.tolerance = 1e-10;  // Euler's round-off floor is above 1e-12
+    const FkGuess g = ref.as_guess();
+    const FkSolution warm = solve_fk(robot, ws, c, &g, o);
+    const FkSolution cold = solve_fk(robot, ws, c, nullptr, o);
+    ASSERT_TRUE(warm.summary.ok()) << warm.summary.message;
+    ASSERT_TRUE(cold.summary.ok()) << cold.summary.message;
+    EXPECT_LT((warm.tip.p - cold.tip.p).norm(), 1e-9) << o.steps_per_region << " steps";
+    // The discretisation error (2.6e-8 m at 16 RK4 steps) is above that: the solve did
+    // not stop at the guess.
+    EXPECT_GT((warm.tip.p - ref.tip.p).norm(), 1e-8) << o.steps_per_region << " steps";
+    EXPECT_GT(warm.summary.iterations, 0);
+  }
+}
+
 TEST(FkActuation, RodDisplacementsAndConfigurationGiveTheSameSolve) {
   const Robot robot(paper_robot_spec());
   Workspace ws(robot);

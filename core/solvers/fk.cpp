@@ -198,6 +198,8 @@ FkGuess FkSolution::as_guess() const {
     g.residual = residual;
     g.solved_for = conditions;
     g.tip_rotation = tip.R;
+    g.residual_integrator = integrator;
+    g.residual_steps = steps_per_region;
   }
   return g;
 }
@@ -668,8 +670,8 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
   if (warm && opt.broyden && !opt.plain_newton && guess->jacobian.rows() == N &&
       guess->jacobian.cols() == N && guess->jacobian.allFinite()) {
     bool known = false;
-    if (guess->solved_for && guess->residual.size() == N &&
-        residual_shift_applies(robot, *guess->solved_for, rc)) {
+    if (guess->solved_for && guess->residual.size() == N && guess->residual_steps == opt.steps_per_region &&
+        guess->residual_integrator == opt.integrator && residual_shift_applies(robot, *guess->solved_for, rc)) {
       rs = shifted_residual(robot, *guess, rc);
       rs = rs.cwiseQuotient(ws.rscale);  // prob.scale_residual(), in place
       known = rs.allFinite();
@@ -687,6 +689,8 @@ FkSolution solve_fk_resolved(const Robot& robot, Workspace& ws, const ResolvedCo
   sol.jacobian_exact = js_exact;
   sol.residual = rs.size() == N ? prob.unscale_residual(rs) : Eigen::VectorXd();
   sol.conditions = rc;
+  sol.integrator = opt.integrator;
+  sol.steps_per_region = opt.steps_per_region;
   sol.alpha = rc.alpha;
   sol.n0 = sol.x.head<3>();
   sol.m0 = sol.x.segment<3>(3);

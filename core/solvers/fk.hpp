@@ -97,9 +97,14 @@ struct FkGuess {
   /// rotation there. When the new conditions differ from those only in actuation and in
   /// tip or ring-n loads, the residual at x is then known without integrating (the state
   /// along s does not depend on them, docs/model.md §6), which saves one integration.
+  /// The residual is that of one discretisation (`residual_integrator`, `residual_steps`
+  /// steps per region): a solve with another one integrates instead (a 4096-step residual
+  /// reused at 16 steps had made the solve stop at once, at the 4096-step unknowns).
   Eigen::VectorXd residual;
   std::optional<ResolvedConditions> solved_for;
   Eigen::Matrix3d tip_rotation = Eigen::Matrix3d::Identity();
+  Integrator residual_integrator = Integrator::rk4;
+  int residual_steps = 0;  ///< 0: unknown, never reused
 };
 
 /// Result of solve_fk. Physical outputs are valid only when summary.ok().
@@ -118,6 +123,8 @@ struct FkSolution {
   double assumption3_error = 0;        ///< max_s |sum 1/(1 + e3.(u x r)) - N_i| / N_i
   Eigen::VectorXd residual;          ///< r(x) in SI for `conditions`
   ResolvedConditions conditions;     ///< the resolved conditions that were solved
+  Integrator integrator = Integrator::rk4;  ///< the discretisation x and residual belong to
+  int steps_per_region = 0;
   /// Guess for the next solve of a chain (x, Jacobian, residual and conditions).
   FkGuess as_guess() const;
 };
