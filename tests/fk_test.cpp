@@ -224,6 +224,35 @@ TEST(FkEquilibrium, TotalBaseMomentEqualsMomentOfTipLoad) {
   EXPECT_LT((total - expect).norm(), 1e-10 * expect.norm());
 }
 
+TEST(FkEquilibrium, TotalBaseMomentBalancesADistributedMoment) {
+  // The distributed moment enters the body-frame moment rate as -R^T l_e (docs/model.md
+  // §5.3): over the whole flexible length it adds l_e (feed + sum L_i) to the base moment,
+  // m(0) + R0 sum r x f = p_tip x F + M + l_e (feed + sum L_i).
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  Conditions c = bend({50 * kDeg, 70 * kDeg}, {20 * kDeg, 160 * kDeg});
+  c.feed = 20e-3;
+  c.loads.tip_force = {0.05, 0.1, -0.05};
+  c.loads.distributed_moment = {0.02, -0.03, 0.01};  // [N m/m]
+  const FkSolution sol = solve_fk(robot, ws, c, nullptr, fine_options(200));
+  ASSERT_TRUE(sol.summary.ok()) << sol.summary.message;
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 2; ++k) {
+    const SegmentConstants& s = robot.segment(k);
+    b.head<2>() += s.EA * s.W * sol.mu[k];
+  }
+  const double flex = 20e-3 + 68e-3;
+  const Eigen::Vector3d total = sol.m0 + b;  // R0 = I
+  const Eigen::Vector3d expect = sol.tip.p.cross(c.loads.tip_force) + c.loads.distributed_moment * flex;
+  EXPECT_LT((total - expect).norm(), 1e-9 * expect.norm());
+  // And the moment changes the shape: without it the tip moves by more than 1 mm.
+  Conditions c0 = c;
+  c0.loads.distributed_moment.setZero();
+  const FkSolution sol0 = solve_fk(robot, ws, c0, nullptr, fine_options(200));
+  ASSERT_TRUE(sol0.summary.ok());
+  EXPECT_GT((sol.tip.p - sol0.tip.p).norm(), 1e-3);
+}
+
 double tip_error(const Robot& robot, const Conditions& c, Integrator method, int steps,
                  const Eigen::Vector3d& ref) {
   Workspace ws(robot);
