@@ -53,6 +53,48 @@ std::pair<const char*, int> xdmf_number(Variable::Type t) {
   return {"Float", 8};
 }
 
+/// The sidecar's text, written to `path` in pieces of about 1 MB as it is formed: one
+/// string of the whole text page-faulted several MB of fresh memory (a workspace study's
+/// sidecar is 4 MB). The file is removed unless close() succeeds.
+class TextSink {
+ public:
+  explicit TextSink(const fs::path& path) : path_(path), out_(path, std::ios::binary | std::ios::trunc) {
+    if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
+    text_.reserve(kChunk + 65536);
+  }
+  TextSink(const TextSink&) = delete;
+  TextSink& operator=(const TextSink&) = delete;
+  ~TextSink() {
+    if (closed_) return;
+    out_.close();
+    std::error_code ec;
+    fs::remove(path_, ec);
+  }
+  /// The text not yet written; append to it, then call flush_if_full().
+  std::string& text() { return text_; }
+  void flush_if_full() {
+    if (text_.size() >= kChunk) flush();
+  }
+  void close() {
+    flush();
+    out_.close();
+    if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
+    closed_ = true;
+  }
+
+ private:
+  void flush() {
+    out_.write(text_.data(), static_cast<std::streamsize>(text_.size()));
+    if (!out_) throw OutputError("cannot write '" + path_.string() + "'");
+    text_.clear();
+  }
+  static constexpr std::size_t kChunk = std::size_t{1} << 20;
+  fs::path path_;
+  std::ofstream out_;
+  std::string text_;
+  bool closed_ = false;
+};
+
 std::string strip_partial(std::string name) {
   const std::string suffix = ".partial";
   if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
@@ -173,22 +215,17 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
   // the sidecar's time) and then repeated per point.
   const bool inline_axes = options.axis_attributes && N <= options.inline_limit;
   std::vector<std::vector<std::string>> axis_text(inline_axes ? s.axes.size() : 0);
-  std::size_t axis_bytes = 0;  // an upper bound of the inline axis attributes' text
   for (std::size_t ai = 0; ai < axis_text.size(); ++ai) {
-    std::size_t longest = 0;
     for (std::size_t v = 0; v < adims[ai]; ++v) {
       char buf[32];
       std::snprintf(buf, sizeof buf, " %.17g", s.axes[ai].values[v]);
       axis_text[ai].emplace_back(buf);
-      longest = std::max(longest, axis_text[ai].back().size());
     }
-    axis_bytes += N * (longest + 1) + 1024;
   }
-  const std::size_t index_chars = std::to_string(N * K).size() + 1;  // the largest node index, a space
-  // The whole text in one allocation: growing a string of several MB copied it (memmove
-  // was a quarter of the sidecar's time on configs/studies/workspace.yaml).
-  std::string x;
-  x.reserve(8192 + (result.connectivity_in_h5 ? 0 : N * (10 + K * index_chars)) + axis_bytes);
+  fs::path tmp = result.xmf;
+  tmp += ".tmp";
+  TextSink sink(tmp);  // in pieces: a string of the whole text grew, copied and page-faulted MBs
+  std::string& x = sink.text();
   x += "<?xml version=\"1.0\" ?>\n";
   x += "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n";
   x += "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n";
@@ -215,6 +252,7 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
         x.append(buf, r.ptr);
       }
       x += '\n';
+      sink.flush_if_full();
     }
     x += "        </DataItem>\n";
   }
@@ -267,7 +305,10 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
       const std::vector<std::string>& text = axis_text[ai];
       for (std::size_t p = 0; p < N; ++p) {
         x += text[(p / stride) % adims[ai]];
-        if (p % 16 == 15 && p + 1 < N) x += "\n         ";
+        if (p % 16 == 15 && p + 1 < N) {
+          x += "\n         ";
+          sink.flush_if_full();
+        }
       }
       x += "\n        </DataItem>\n";
       x += "      </Attribute>\n";
@@ -277,15 +318,7 @@ XdmfResult write_xdmf(const fs::path& h5_path, const XdmfOptions& options, const
   x += "    </Grid>\n";
   x += "  </Domain>\n";
   x += "</Xdmf>\n";
-
-  fs::path tmp = result.xmf;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw OutputError("cannot write '" + tmp.string() + "'");
-    out.write(x.data(), static_cast<std::streamsize>(x.size()));
-    if (!out) throw OutputError("cannot write '" + tmp.string() + "'");
-  }
+  sink.close();
   std::error_code ec;
   fs::rename(tmp, result.xmf, ec);
   if (ec) throw OutputError("cannot rename '" + tmp.string() + "' to '" + result.xmf.string() + "': " + ec.message());

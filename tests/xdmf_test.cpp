@@ -3,6 +3,10 @@
 #include "h5_test_support.hpp"
 #include "outputs/xdmf.hpp"
 
+#include <fstream>
+#include <iterator>
+#include <string>
+
 namespace vcmap::out {
 namespace {
 
@@ -137,6 +141,33 @@ TEST(XdmfSidecar, WrittenDuringTheRunReferencesTheFinalName) {
   w.finalize();
   const CommandResult py = run_python(dir, "check_xdmf.py", kCheckXdmf, quote(r.xmf.string()) + " study.h5");
   EXPECT_EQ(py.exit_code, 0) << py.output;
+}
+
+TEST(XdmfSidecar, AFullDiskEndsWithAMessageAndKeepsThePreviousSidecar) {
+  // The sidecar is written in pieces to study.xmf.tmp, then renamed. A write error (here
+  // the temporary file is /dev/full: ENOSPC) must name the file, remove the temporary and
+  // leave an existing sidecar as it was.
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  TempDir dir;
+  const fs::path path = dir / "study.h5";
+  write_rows(path, synthetic_schema(), {2}).finalize({}, true);
+  const fs::path xmf = dir / "study.xmf", tmp = dir / "study.xmf.tmp";
+  { std::ofstream(xmf) << "previous sidecar"; }
+  fs::create_symlink("/dev/full", tmp);
+  try {
+    write_xdmf(path);
+    FAIL() << "no error on a full disk";
+  } catch (const OutputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot write '" + tmp.string() + "'"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(fs::symlink_status(tmp))) << "the temporary is removed";
+  std::ifstream in(xmf);
+  const std::string kept((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(kept, "previous sidecar");
+  // And with space again, the sidecar is written.
+  const XdmfResult r = write_xdmf(path);
+  EXPECT_EQ(r.xmf, xmf);
+  EXPECT_GT(fs::file_size(xmf), 1000u);
 }
 
 TEST(XdmfSidecar, NeedsAShapesVariable) {
