@@ -107,6 +107,13 @@ PropList make_plist(hid_t cls, std::string_view where) {
   return PropList(check_id(H5Pcreate(cls), "creating a property list", where));
 }
 
+PropList small_transfer(std::size_t elements, std::string_view where) {
+  PropList dxpl = make_plist(H5P_DATASET_XFER, where);
+  const std::size_t bytes = std::max<std::size_t>(4096, elements * 64);
+  check(H5Pset_buffer(dxpl, bytes, nullptr, nullptr), "sizing the conversion buffer", where);
+  return dxpl;
+}
+
 PropList dataset_plist(std::string_view where) {
   PropList dcpl = make_plist(H5P_DATASET_CREATE, where);
   check(H5Pset_attr_creation_order(dcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED),

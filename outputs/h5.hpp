@@ -117,6 +117,12 @@ Datatype vlen_utf8_type(std::string_view where);
 /// Property list of `cls` (H5P_FILE_CREATE, H5P_DATASET_CREATE, ...).
 PropList make_plist(hid_t cls, std::string_view where);
 
+/// Dataset transfer list whose type-conversion and background buffers hold `elements`
+/// values of up to 64 bytes (at least 4 KiB), for reading or writing a small dataset that
+/// needs conversion (variable-length strings): HDF5's default allocates and zeroes 1 MiB
+/// for each buffer on every such call (perf: 2 % of a workspace study's run).
+PropList small_transfer(std::size_t elements, std::string_view where);
+
 /// Dataset creation list with attribute creation order tracked and indexed
 /// (docs/hdf5-layout.md §2): study files and summaries.
 PropList dataset_plist(std::string_view where);

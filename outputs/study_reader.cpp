@@ -80,7 +80,8 @@ std::vector<std::string> read_vlen_strings(hid_t ds, std::string_view where) {
   const std::size_t n = dims.empty() ? 1 : static_cast<std::size_t>(dims[0]);
   h5::Datatype mem = h5::vlen_utf8_type(where);
   std::vector<char*> raw(n, nullptr);
-  check(H5Dread(ds, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, raw.data()), "reading strings", where);
+  const h5::PropList dxpl = h5::small_transfer(n, where);
+  check(H5Dread(ds, mem, H5S_ALL, H5S_ALL, dxpl, raw.data()), "reading strings", where);
   std::vector<std::string> out;
   for (char* s : raw) out.emplace_back(s ? s : "");
   h5::Dataspace space(check_id(H5Dget_space(ds), "getting a dataspace", where));

@@ -109,7 +109,8 @@ void StudyWriter::Impl::create_layout() {
                                 "creating coordinate dataset", w));
       std::vector<const char*> ptrs;
       for (const auto& l : t.labels) ptrs.push_back(l.c_str());
-      check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()), "writing labels", w);
+      const h5::PropList dxpl = h5::small_transfer(ptrs.size(), w);
+      check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, dxpl, ptrs.data()), "writing labels", w);
       check(H5DSset_scale(ds, t.name.c_str()), "making a dimension scale", w);
     } else if (!t.coords.empty()) {
       ds = h5::Dataset(check_id(
