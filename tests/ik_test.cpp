@@ -253,6 +253,50 @@ TEST(IkJacobian, PoseSensitivityMatchesCentralDifferencesOfFkSolves) {
   }
 }
 
+TEST(IkJacobian, UnknownsSensitivityMatchesCentralDifferencesOfFkSolves) {
+  // dx/dq = -J_x^-1 r_q (the tangent the damped least squares starts its FK solves from)
+  // against central differences of converged FK unknowns, with the same scheme.
+  const Robot robot(paper_robot_spec());
+  Workspace ws(robot);
+  FkOptions o;
+  o.tolerance = 1e-14;
+  Conditions c = bend({60 * kDeg, 110 * kDeg}, {30 * kDeg, 200 * kDeg}, 40e-3, -35 * kDeg);
+  c.loads.tip_force = kWeight20g;
+  const FkSolution s = solve_fk(robot, ws, c, nullptr, o);
+  ASSERT_TRUE(s.summary.ok());
+  Eigen::MatrixXd D, S;
+  ASSERT_TRUE(pose_jacobian(robot, s, IkFrame::tip, o, &D, &S));
+  const int N = robot.num_unknowns();
+  ASSERT_EQ(S.rows(), N);
+  ASSERT_EQ(S.cols(), 6);
+  // The columns of alpha are not trivial (the rods' strain moves with the actuation) and
+  // the feed and base rotation move the base force and moment under a world-fixed load.
+  EXPECT_GT(S.leftCols(4).cwiseAbs().maxCoeff(), 0.1);
+  EXPECT_GT(S.rightCols(2).topRows(6).cwiseAbs().maxCoeff(), 1e-3);
+  for (int col = 0; col < 6; ++col) {
+    const double h = 1e-6;
+    ResolvedConditions rp = s.conditions, rm = s.conditions;
+    if (col < 4) {
+      rp.alpha[col / 2][col % 2] += h;
+      rm.alpha[col / 2][col % 2] -= h;
+    } else if (col == 4) {
+      rp.feed += h;
+      rm.feed -= h;
+    } else {
+      rp.base_rotation += h;
+      rm.base_rotation -= h;
+    }
+    const FkSolution a = solve_fk_resolved(robot, ws, rp, nullptr, o);
+    const FkSolution b = solve_fk_resolved(robot, ws, rm, nullptr, o);
+    ASSERT_TRUE(a.summary.ok() && b.summary.ok());
+    const Eigen::VectorXd fd = (a.x - b.x) / (2 * h);
+    for (int k = 0; k < N; ++k) {
+      EXPECT_NEAR(fd[k], S(k, col), 1e-6 * std::max(1.0, S.col(col).cwiseAbs().maxCoeff()))
+          << "unknown " << k << " column " << col;
+    }
+  }
+}
+
 TEST(IkWarmStart, BaseResidualMovesWithTheTarget) {
   // The equations do not depend on p itself: shifting the target shifts p(0) exactly,
   // which lets a path solve skip the first integration of every target.

@@ -233,8 +233,11 @@ int forward_derivatives(const Robot& robot, const ResolvedConditions& rc, Integr
 }
 
 /// d pose / d [alpha (2n), l, phi] (SI) at the converged FK unknowns x for conditions rc.
+/// Optionally also the unknowns' sensitivity dx/dq = -J_x^-1 r_q (N x (2n + 2)) and the
+/// exact shooting Jacobian J_x = dr/dx (SI), both by-products of the same pass.
 int ift_pose_jacobian(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
-                      const Eigen::VectorXd& x, IkFrame frame, Eigen::MatrixXd* dpose) {
+                      const Eigen::VectorXd& x, IkFrame frame, Eigen::MatrixXd* dpose,
+                      Eigen::MatrixXd* dx_dq = nullptr, Eigen::MatrixXd* J_x = nullptr) {
   Eigen::MatrixXd Jr, Jp;
   const int passes = forward_derivatives(robot, rc, method, steps, x, frame, &Jr, &Jp);
   if (passes == 0) return 0;
@@ -243,8 +246,12 @@ int ift_pose_jacobian(const Robot& robot, const ResolvedConditions& rc, Integrat
   for (int i = 0; i < n; ++i) rq.block<2, 2>(6 + 2 * i, 2 * i) = -Eigen::Matrix2d::Identity();  // r_q,i
   rq.rightCols(2) = Jr.rightCols(2);
   Pq.rightCols(2) = Jp.rightCols(2);
-  *dpose = Pq - Jp.leftCols(N) * Jr.leftCols(N).partialPivLu().solve(rq);
-  return dpose->allFinite() ? passes : 0;
+  const Eigen::MatrixXd S = -Jr.leftCols(N).partialPivLu().solve(rq);  // dx/dq
+  *dpose = Pq + Jp.leftCols(N) * S;
+  if (!dpose->allFinite()) return 0;
+  if (dx_dq) *dx_dq = S;
+  if (J_x) *J_x = Jr.leftCols(N);
+  return passes;
 }
 
 double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
@@ -404,6 +411,10 @@ class TipToBase {
   void project(Eigen::VectorXd* z) const {
     (*z)[2 * n_] = std::clamp((*z)[2 * n_], 0.0, o_.max_feed / L_);
   }
+  /// The feed of z lies on one of its bounds (0 or max_feed).
+  bool feed_on_bound(const Eigen::VectorXd& z) const {
+    return z.size() == 2 * n_ + 1 && (z[2 * n_] <= 0.0 || z[2 * n_] >= o_.max_feed / L_);
+  }
   void accept() {
     cur_ = trial_;
     cur_valid_ = true;
@@ -530,6 +541,20 @@ class Dls {
     const FkGuess* gp = nullptr;
     if (have_cur_) {
       g = cur_.as_guess();
+      if (sens_z_.size() == z.size() && sens_z_ == cur_z_) {
+        // The predictor-corrector step of the FK inside the IK: start from the tangent
+        // x(q) ~ x + dx/dq dq at the current point (the implicit function theorem, from
+        // the pose Jacobian's pass) with its exact shooting Jacobian, not from x itself
+        // with the solve's last (quasi-Newton) one: a 0.5 rad step of the actuation took
+        // 11 integrations to converge from x, about 3 from the tangent.
+        const Eigen::VectorXd xp = cur_.x + dx_dz_ * (z - cur_z_);
+        if (xp.allFinite()) {
+          g.x = xp;
+          g.jacobian = J_x_;
+          g.residual.resize(0);
+          g.solved_for.reset();
+        }
+      }
       gp = &g;
     } else if (seed_.x.size()) {
       gp = &seed_;
@@ -552,17 +577,27 @@ class Dls {
     error(*at, r);
     ++sum_->jacobian_evaluations;
     const ResolvedConditions rc = conditions_at(z);
-    Eigen::MatrixXd D;
+    Eigen::MatrixXd D, S;
     const int passes = ift_pose_jacobian(robot_, rc, o_.integrator, o_.steps_per_region, at->x,
-                                         c_.target.frame, &D);
+                                         c_.target.frame, &D, &S, &J_x_);
     sum_->integrations += passes;
+    sens_z_.resize(0);
     if (passes == 0) return false;
-    // Columns of the free unknowns, in scaled units.
+    // Columns of the free unknowns, in scaled units (of the pose and of the FK unknowns).
     Eigen::MatrixXd dpose(6, nq_);
+    dx_dz_.resize(S.rows(), nq_);
     dpose.leftCols(2 * n_) = D.leftCols(2 * n_);
+    dx_dz_.leftCols(2 * n_) = S.leftCols(2 * n_);
     int k = 2 * n_;
-    if (!c_.feed) dpose.col(k++) = D.col(2 * n_) * Lw_;
-    if (!c_.base_rotation) dpose.col(k) = D.col(2 * n_ + 1);
+    if (!c_.feed) {
+      dx_dz_.col(k) = S.col(2 * n_) * Lw_;
+      dpose.col(k++) = D.col(2 * n_) * Lw_;
+    }
+    if (!c_.base_rotation) {
+      dx_dz_.col(k) = S.col(2 * n_ + 1);
+      dpose.col(k) = D.col(2 * n_ + 1);
+    }
+    sens_z_ = z;  // used once z is the current point (now, or after accept())
     J->resize(nr_, nq_);
     J->topRows(3) = dpose.topRows(3) / Lw_;
     if (nr_ == 6) {
@@ -618,6 +653,10 @@ class Dls {
   FkSolution trial_, cur_;
   Eigen::VectorXd trial_z_, cur_z_;
   bool have_cur_ = false;
+  // The tangent at the point sens_z_ (empty: none): dx/dz of the FK unknowns and the
+  // exact shooting Jacobian there.
+  Eigen::VectorXd sens_z_;
+  Eigen::MatrixXd dx_dz_, J_x_;
 };
 
 numerics::LmSettings dls_settings(const IkOptions& o) {
@@ -837,10 +876,14 @@ numerics::LmEnd t2b_lm(TipToBase& prob, const IkOptions& o, int budget, IkSummar
   return end;
 }
 
+/// Failed stages to t = 1 after which a continuation gives up (continue_in).
+constexpr int kMaxFinalTries = 3;
+
 /// Adaptive continuation in t in [0, 1] of `set(t)` from a solution at t = 0 in run->z.
 bool continue_in(TipToBase& prob, const IkOptions& o, IkSummary* sum, TipToBaseRun* run,
                  const std::function<void(double)>& set, int* budget) {
   double t = 0, dt = 1.0;
+  int to_end_failed = 0;  // failed stages to t = 1
   while (t < 1) {
     if (*budget <= 0) return false;
     const double tt = std::min(1.0, t + dt);
@@ -849,13 +892,26 @@ bool continue_in(TipToBase& prob, const IkOptions& o, IkSummary* sum, TipToBaseR
     const int before = sum->iterations;
     t2b_lm(prob, o, std::min(*budget, 15), sum, &trial, false);
     *budget -= sum->iterations - before;
+    // A failed stage that ends with the feed on its bound: the solution path leaves the
+    // feasible box before tt (its feed would have to pass the bound), and shorter stages
+    // only creep up to where it leaves. Continuing could succeed only if the path came
+    // back into the box before t = 1 and a later, longer stage jumped there.
+    if (!trial.converged && prob.feed_on_bound(trial.z)) return false;
+    // The last stage failed from kMaxFinalTries points ever closer to t = 1 (each a half
+    // of the way nearer): the path does not reach t = 1 within the stage budget, and the
+    // creeping would spend the rest of the budget approaching where it stops.
+    if (!trial.converged && tt == 1.0 && ++to_end_failed >= kMaxFinalTries) return false;
     if (trial.converged) {
       *run = trial;
       t = tt;
       dt = std::min(2 * dt, 1.0);
     } else {
-      dt *= 0.5;
-      if (dt < 1.0 / 512) return false;
+      // Halve the stage; a stage that failed to t = 1 would fail the same way again from
+      // the same point (the solve is deterministic), so halve until it ends before 1.
+      do {
+        dt *= 0.5;
+        if (dt < 1.0 / 512) return false;
+      } while (tt == 1.0 && t + dt >= 1.0);
     }
   }
   return true;
@@ -1224,9 +1280,10 @@ bool tip_to_base_residual(const Robot& robot, const IkConditions& c,
 }
 
 bool pose_jacobian(const Robot& robot, const FkSolution& fk, IkFrame frame, const FkOptions& o,
-                   Eigen::MatrixXd* dpose_dq) {
+                   Eigen::MatrixXd* dpose_dq, Eigen::MatrixXd* dx_dq) {
   if (!fk.summary.ok() || fk.x.size() != robot.num_unknowns()) return false;
-  return ift_pose_jacobian(robot, fk.conditions, o.integrator, o.steps_per_region, fk.x, frame, dpose_dq) > 0;
+  return ift_pose_jacobian(robot, fk.conditions, o.integrator, o.steps_per_region, fk.x, frame, dpose_dq,
+                           dx_dq) > 0;
 }
 
 }  // namespace vcmap

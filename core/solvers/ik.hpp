@@ -164,8 +164,10 @@ bool tip_to_base_residual(const Robot& robot, const IkConditions& c,
 /// Rows [dp [m]; dtheta [rad]] (dtheta the world-frame small rotation), columns
 /// q = [alpha_1..n [rad] (2n), feed l [m], base rotation phi [rad]]. Uses the integrator
 /// and steps of `options`. Returns false if fk is not converged or values are not finite.
+/// `dx_dq` (optional): the FK unknowns' sensitivity -J_x^-1 r_q (SI, (6 + 2n) x (2n + 2)),
+/// the tangent from which the damped least squares starts each trial's FK solve.
 bool pose_jacobian(const Robot& robot, const FkSolution& fk, IkFrame frame, const FkOptions& options,
-                   Eigen::MatrixXd* dpose_dq);
+                   Eigen::MatrixXd* dpose_dq, Eigen::MatrixXd* dx_dq = nullptr);
 
 /// Angle of the base-frame tilt residual and of the z rotation of a base frame R0:
 /// w_xy = (-R0_12, R0_02) and phi = atan2(R0_10 - R0_01, R0_00 + R0_11).
