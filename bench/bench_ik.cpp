@@ -18,14 +18,23 @@
 //                                   error on the path is 10 um
 // The paper cases report speedup counters: their mean time over ours (unloaded path,
 // measured in the same run).
+//
+//   BM_cc_ik                        the CC IK alone (solve_cc_ik, chord reduction) on 17
+//                                   full-pose tip targets: 8 CC FK poses of bent
+//                                   configurations and every 100th path target
+//   BM_cc_two_arcs_stem             the VC IK's cold guess of the same targets: the two-arc
+//                                   chord problem with the unloaded stem coupling B_1 / B_0
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <string>
 #include <vector>
 
+#include "core/solvers/cc.hpp"
+#include "core/solvers/cc_ik.hpp"
 #include "core/solvers/fk.hpp"
 #include "core/solvers/ik.hpp"
 #include "core/paper/paper_path.hpp"
@@ -261,10 +270,75 @@ void BM_ik_path_paper_10um(benchmark::State& st) {
   st.counters["speedup_ours"] = s.mean / our_mean_us();
 }
 
+/// Full-pose tip targets of the CC IK benchmarks (see the file comment).
+const std::vector<Pose>& cc_targets() {
+  static const std::vector<Pose> t = [] {
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    const double cfg[8][6] = {  // theta1, theta2, delta1, delta2 [deg], feed [mm], phi [deg]
+        {40, 60, 30, 150, 30, 20},   {70, 30, -100, 10, 50, -60}, {20, 90, 0, 90, 5, 120},
+        {100, 80, 45, -135, 70, 0},  {10, 10, 0, 180, 0, 0},      {60, 5, 90, 90, 20, 45},
+        {30, 120, -45, 60, 40, -150}, {85, 85, 170, -10, 10, 90}};
+    std::vector<Pose> out;
+    for (const auto& k : cfg) {
+      Conditions c;
+      c.actuation = Actuation::configuration({k[0] * kDeg, k[1] * kDeg}, {k[2] * kDeg, k[3] * kDeg});
+      c.feed = k[4] * 1e-3;
+      c.base_rotation = k[5] * kDeg;
+      CcSolution f;
+      std::string err;
+      if (solve_cc(robot(), c, &f, &err)) out.push_back(f.tip);
+    }
+    for (std::size_t k = 0; k < targets().size(); k += 100) out.push_back(targets()[k]);
+    return out;
+  }();
+  return t;
+}
+
+void BM_cc_ik(benchmark::State& st) {
+  const std::vector<Pose>& t = cc_targets();
+  long iterations = 0, converged = 0;
+  for (auto _ : st) {
+    for (const Pose& p : t) {
+      IkConditions c;
+      c.target.p = p.p;
+      c.target.R = p.R;
+      const CcIkSolution s = solve_cc_ik(robot(), c);
+      iterations += s.iterations;
+      converged += s.ok();
+      benchmark::DoNotOptimize(s.feed);
+    }
+  }
+  const double solves = double(st.iterations()) * double(t.size());
+  st.counters["us_per_target"] = benchmark::Counter(solves * 1e-6, benchmark::Counter::kIsRate |
+                                                                      benchmark::Counter::kInvert);
+  st.counters["iterations_per_target"] = iterations / solves;
+  st.counters["converged_per_target"] = converged / solves;
+}
+
+void BM_cc_two_arcs_stem(benchmark::State& st) {
+  const std::vector<Pose>& t = cc_targets();
+  const double c = robot().region(1).bending / robot().region(0).bending;
+  long iterations = 0;
+  for (auto _ : st) {
+    for (const Pose& p : t) {
+      const Eigen::Vector3d p2 = p.p - p.R.col(2) * robot().end_effector_length();
+      const detail::TwoArcSolution s = detail::solve_two_arcs(robot(), p2, p.R, c, nullptr, true);
+      iterations += s.iterations;
+      benchmark::DoNotOptimize(s.feed);
+    }
+  }
+  const double solves = double(st.iterations()) * double(t.size());
+  st.counters["us_per_target"] = benchmark::Counter(solves * 1e-6, benchmark::Counter::kIsRate |
+                                                                      benchmark::Counter::kInvert);
+  st.counters["iterations_per_target"] = iterations / solves;
+}
+
 BENCHMARK(BM_ik_path)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ik_path_loaded)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_ik_path_paper_100)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ik_path_paper_10um)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_cc_ik)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_cc_two_arcs_stem)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace vcmap
