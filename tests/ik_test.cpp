@@ -175,6 +175,91 @@ TEST(CcIk, ClosedFormFrameMatchesSolveCc) {
   EXPECT_LT((ring.p - cc.rings.back().p).norm(), 1e-15);
 }
 
+TEST(CcIk, TwoArcJacobianIsTheDerivativeOfTheChordEquations) {
+  // The chord equations' AD Jacobian against central differences of their residual, with a
+  // straight and a coupled stem (B_1 / B_0), at random points and at the special ones: the
+  // stem at l = 0 (whose l-derivative carries its curvature) and segment 2 straight (the
+  // log map at the identity).
+  const Robot robot(paper_robot_spec());
+  const double L1 = robot.region(1).length, L = L1 + robot.region(2).length;
+  const double couplings[2] = {0.0, robot.region(1).bending / robot.region(0).bending};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1), fd(0, 60e-3);
+  const Eigen::Vector3d p2(0.01, -0.02, 0.1);  // (the Jacobian does not depend on it)
+  int checked = 0;
+  for (int k = 0; k < 40; ++k) {
+    const double c = couplings[k % 2];
+    Eigen::Vector3d y(1.5 * u(rng), 1.5 * u(rng), k % 8 < 2 ? 0.0 : fd(rng));
+    Eigen::Vector3d z2;
+    if (k % 8 == 2 || k % 8 == 3) {
+      // Segment 2 straight: z2 is ring 1's tangent (the stem bends about the same axis).
+      const Eigen::Vector3d w(y.x(), y.y(), 0);
+      z2 = Eigen::AngleAxisd((1 + c * y.z() / L1) * w.norm(), w.normalized()).toRotationMatrix().col(2);
+    } else {
+      z2 = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    }
+    Eigen::Vector3d r;
+    Eigen::Matrix3d J;
+    if (!detail::two_arc_residual(robot, y, p2, z2, c, &r, &J)) continue;  // segment 2 at pi
+    Eigen::Matrix3d Jfd;
+    bool ok = true;
+    for (int j = 0; j < 3; ++j) {
+      const double h = 1e-5 * (j == 2 ? L : 1.0);
+      Eigen::Vector3d yp = y, ym = y, rp, rm;
+      yp[j] += h;
+      ym[j] -= h;
+      ok = ok && detail::two_arc_residual(robot, yp, p2, z2, c, &rp, nullptr) &&
+           detail::two_arc_residual(robot, ym, p2, z2, c, &rm, nullptr);
+      Jfd.col(j) = (rp - rm) / (2 * h);
+    }
+    if (!ok) continue;
+    ++checked;
+    EXPECT_LT((J - Jfd).cwiseAbs().maxCoeff(), 1e-7 * J.cwiseAbs().maxCoeff())
+        << "point " << k << "\nAD\n" << J << "\nCD\n" << Jfd;
+    // The residual alone is the same as with the Jacobian.
+    Eigen::Vector3d r2;
+    ASSERT_TRUE(detail::two_arc_residual(robot, y, p2, z2, c, &r2, nullptr));
+    EXPECT_EQ(r, r2);
+  }
+  EXPECT_GE(checked, 30);
+}
+
+TEST(CcIk, TwoArcSolutionsPutRingTwoOnTheTarget) {
+  // solve_two_arcs() against the independent frames of two_arc_frames() (body-frame bends
+  // and Rz(phi)), with a straight and a coupled stem, and against its own chord equations.
+  const Robot robot(paper_robot_spec());
+  const double L1 = robot.region(1).length;
+  const double couplings[2] = {0.0, robot.region(1).bending / robot.region(0).bending};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> th(5, 85), dl(-180, 180), fd(0, 60), ph(-180, 180);
+  for (int k = 0; k < 40; ++k) {
+    const std::vector<double> theta{th(rng) * kDeg, th(rng) * kDeg}, delta{dl(rng) * kDeg, dl(rng) * kDeg};
+    CcSolution fk;
+    std::string err;
+    ASSERT_TRUE(solve_cc(robot, bend(theta, delta, fd(rng) * 1e-3, ph(rng) * kDeg), &fk, &err)) << err;
+    const Pose& ring = fk.rings.back();
+    for (double c : couplings) {
+      const detail::TwoArcSolution t = detail::solve_two_arcs(robot, ring.p, ring.R, c, nullptr, true);
+      ASSERT_TRUE(t.ok) << "case " << k << ", coupling " << c;
+      std::vector<double> s;
+      std::vector<Eigen::Vector3d> p;
+      std::vector<Eigen::Matrix3d> R;
+      std::vector<int> reg;
+      detail::two_arc_frames(robot, t, c, 4, &s, &p, &R, &reg);
+      EXPECT_LT((p.back() - ring.p).norm(), 1e-13) << "case " << k << ", coupling " << c;
+      EXPECT_LT(rotation_angle_between(R.back(), ring.R), 1e-12) << "case " << k << ", coupling " << c;
+      const Eigen::Vector2d w1 = Eigen::Rotation2Dd(t.base_rotation) * t.beta1;
+      Eigen::Vector3d r;
+      ASSERT_TRUE(detail::two_arc_residual(robot, Eigen::Vector3d(w1.x(), w1.y(), t.feed), ring.p,
+                                           ring.R.col(2), c, &r, nullptr));
+      EXPECT_LE(r.norm(), 1e-14 * (L1 + robot.region(2).length));
+      if (c == 0) {
+        EXPECT_NEAR(t.beta1.norm(), theta[0], 1e-10) << "case " << k;  // the commanded branch
+      }
+    }
+  }
+}
+
 // ---- VC IK: derivatives ----------------------------------------------------------------
 
 TEST(IkJacobian, TipToBaseAdMatchesCentralDifferences) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <type_traits>
 
 #include "core/numerics/dual.hpp"
 #include "core/numerics/newton.hpp"
@@ -31,6 +32,30 @@ void arc_coefficients(const T& t2, T* sinc, T* cosc) {
     *sinc = sin(t) / t;
     *cosc = (1.0 - cos(t)) / t2;
   }
+}
+
+/// The same for Dual<3> (the two-arc chord equations' Jacobian, below): value and
+/// derivative with respect to t^2 in double and one chain rule each, with one sin and cos
+/// of t instead of a dual sqrt, sin, cos and two divisions. Below t^2 = 1e-2 the series to
+/// t^8, whose truncation is below 1e-15 (the closed-form derivatives lose 1e-16 / t^2 there
+/// to cancellation). (The CC FK's Dual<8> keeps the generic version above.)
+inline void arc_coefficients(const Dual<3>& t2, Dual<3>* sinc, Dual<3>* cosc) {
+  const double x = t2.v;
+  double s, c, ds, dc;  // sin(t)/t, (1 - cos t)/t^2 and their derivatives d/d(t^2)
+  if (x < 1e-2) {
+    s = 1.0 + x * (-1.0 / 6 + x * (1.0 / 120 + x * (-1.0 / 5040 + x * (1.0 / 362880))));
+    ds = -1.0 / 6 + x * (2.0 / 120 + x * (-3.0 / 5040 + x * (4.0 / 362880 + x * (-5.0 / 39916800))));
+    c = 0.5 + x * (-1.0 / 24 + x * (1.0 / 720 + x * (-1.0 / 40320 + x * (1.0 / 3628800))));
+    dc = -1.0 / 24 + x * (2.0 / 720 + x * (-3.0 / 40320 + x * (4.0 / 3628800 + x * (-5.0 / 479001600))));
+  } else {
+    const double t = std::sqrt(x), sn = std::sin(t), cs = std::cos(t);
+    s = sn / t;
+    c = (1.0 - cs) / x;
+    ds = (cs - s) / (2 * x);
+    dc = (0.5 * s - c) / x;
+  }
+  *sinc = chain(t2, s, ds);
+  *cosc = chain(t2, c, dc);
 }
 
 /// A circular arc of length L whose end frame is exp(hat([bx, by, 0])) in its start frame
@@ -81,44 +106,109 @@ void cc_pose_t(const Robot& robot, const T* alpha, const T& feed, const T& phi, 
 
 namespace {
 
-/// Ring-2 pose (phi = 0) of the arcs for unknowns y = [w1x, w1y, l] and the known tip
-/// tangent; returns false if segment 2 would have to bend by pi or more.
-bool two_arc_chain(const Robot& robot, const Eigen::Vector3d& y, const Eigen::Vector3d& z2,
-                   double c, Eigen::Vector3d* p2, Eigen::Matrix3d* R2, Eigen::Vector2d* w2) {
+/// Ring-2 pose (phi = 0; *R2 only if R2 is not null) of the arcs for unknowns
+/// y = [w1x, w1y, l] and the known tip tangent; returns false if segment 2 would have to bend by pi or more. T = double is the
+/// residual of the chord equations; T = Dual<3> seeded with y gives its exact Jacobian in
+/// the same pass. Two places differ for the dual instance, where only the derivatives are
+/// used: the stem arc is evaluated at l = 0 too (there it is the identity and P0 = 0, but
+/// its l-derivative carries the stem's curvature), and below |zl_xy| = 1e-12 the log map's
+/// factor theta / |zl_xy| is its series 1 + |zl_xy|^2 / 6 (hypot's derivative is 0/0 at 0).
+template <class T>
+bool two_arc_chain(const Robot& robot, const Vec3<T>& y, const Eigen::Vector3d& z2, double c,
+                   Vec3<T>* p2, Mat3<T>* R2, Vec2<T>* w2) {
+  constexpr bool kDual = !std::is_same_v<T, double>;
   const double L1 = robot.region(1).length, L2 = robot.region(2).length;
-  const double l = y.z();
-  Eigen::Vector3d P0 = Eigen::Vector3d(0, 0, l), P1, P2;
-  Eigen::Matrix3d F0 = Eigen::Matrix3d::Identity(), A1, A2;
-  if (c > 0 && l != 0) {
+  const T l = y.z();
+  Vec3<T> P0 = Vec3<T>(T(0.0), T(0.0), l), P1, P2;
+  Mat3<T> F0 = Mat3<T>::Identity(), A1, A2;
+  const bool stem = c > 0 && (kDual || value_of(l) != 0);
+  if (stem) {
     // Unloaded VC stem: curvature B_1 / B_0 times segment 1's, in the same plane.
-    const double s = c * l / L1;
-    arc<double>(s * y.x(), s * y.y(), l, &P0, &F0);
+    const T s = c * l / L1;
+    if constexpr (kDual) {
+      arc<T>(s * y.x(), s * y.y(), 1.0, &P0, &F0);  // an arc of unit length, scaled by l
+      P0 *= l;
+    } else {
+      arc<T>(s * y.x(), s * y.y(), l, &P0, &F0);
+    }
   }
-  arc<double>(y.x(), y.y(), L1, &P1, &A1);
-  const Eigen::Matrix3d F1 = F0 * A1;
-  const Eigen::Vector3d p1 = P0 + F0 * P1;
-  const Eigen::Vector3d zl = F1.transpose() * z2;  // tip tangent in the ring-1 frame
-  const double sn = std::hypot(zl.x(), zl.y());
-  const double th = std::atan2(sn, zl.z());
+  arc<T>(y.x(), y.y(), L1, &P1, &A1);
+  Mat3<T> F1;
+  Vec3<T> p1;
+  if (kDual && !stem) {  // F0 = I: the dual products with it would only cost
+    F1 = A1;
+    p1 = P0 + P1;
+  } else {  // (for double as before, bit for bit)
+    F1 = F0 * A1;
+    p1 = P0 + F0 * P1;
+  }
+  const Vec3<T> zl = F1.transpose() * z2;  // tip tangent in the ring-1 frame
+  const double sn = std::hypot(value_of(zl.x()), value_of(zl.y()));
+  const double th = std::atan2(sn, value_of(zl.z()));
   if (th > std::numbers::pi - 1e-6) return false;
   // Minimal rotation e3 -> zl: w = theta (e3 x zl) / |e3 x zl|.
-  const double f = sn > 1e-12 ? th / sn : 1.0 + th * th / 6.0;
-  *w2 = Eigen::Vector2d(-zl.y() * f, zl.x() * f);
-  arc<double>(w2->x(), w2->y(), L2, &P2, &A2);
+  T f;
+  if constexpr (kDual) {
+    const T s2 = zl.x() * zl.x() + zl.y() * zl.y();
+    if (sn > 1e-12) {
+      const T snd = sqrt(s2);
+      f = atan2(snd, zl.z()) / snd;
+    } else {
+      f = 1.0 + s2 / 6.0;
+    }
+  } else {
+    f = sn > 1e-12 ? th / sn : 1.0 + th * th / 6.0;
+  }
+  *w2 = Vec2<T>(-zl.y() * f, zl.x() * f);
+  arc<T>(w2->x(), w2->y(), L2, &P2, &A2);
   *p2 = p1 + F1 * P2;
-  *R2 = F1 * A2;
-  return p2->allFinite();
+  if (R2) *R2 = F1 * A2;
+  if constexpr (kDual) {
+    for (int i = 0; i < 3; ++i) {
+      if (!std::isfinite((*p2)[i].v)) return false;
+      for (int k = 0; k < 3; ++k)
+        if (!std::isfinite((*p2)[i].d[k])) return false;
+    }
+    return true;
+  } else {
+    return p2->allFinite();
+  }
 }
 
 }  // namespace
 
+bool two_arc_residual(const Robot& robot, const Eigen::Vector3d& y, const Eigen::Vector3d& p2,
+                      const Eigen::Vector3d& z2, double stem_coupling, Eigen::Vector3d* r,
+                      Eigen::Matrix3d* J) {
+  Eigen::Vector3d q;
+  Eigen::Matrix3d R;
+  Eigen::Vector2d w2;
+  if (r) {
+    if (!two_arc_chain<double>(robot, y, z2, stem_coupling, &q, &R, &w2)) return false;
+    *r = q - p2;
+  }
+  if (J) {
+    using D = Dual<3>;
+    const Vec3<D> yd(D::variable(y.x(), 0), D::variable(y.y(), 1), D::variable(y.z(), 2));
+    Vec3<D> qd;
+    Vec2<D> w2d;
+    if (!two_arc_chain<D>(robot, yd, z2, stem_coupling, &qd, nullptr, &w2d)) return false;
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) (*J)(i, k) = qd[i].d[k];
+  }
+  return true;
+}
+
 namespace {
 
 /// The chord reduction's equations for numerics::damped_newton: the ring-2 position of the
-/// arcs at y = [w1x, w1y, l] minus the target p2. Central-difference Jacobian (the
-/// residual itself is exact, so the solution is exact whatever the Jacobian's accuracy),
-/// steps capped at 0.5 rad (and 0.5 L of feed), merit |r|. `tests` counts the convergence
-/// tests, one per iteration begun (TwoArcSolution::iterations).
+/// arcs at y = [w1x, w1y, l] minus the target p2. Exact (forward-mode AD) Jacobian, one
+/// dual pass of the chain (it replaced central differences, six chains; the residual, which
+/// defines the solution, is the same), steps capped at 0.5 rad (and 0.5 L of feed), merit
+/// |r|. `tests` counts the convergence tests, one per iteration begun
+/// (TwoArcSolution::iterations). The ring-2 rotation and segment-2 bend of the last
+/// residual() are kept, and those of the current point by accept(), so that a converged
+/// solve needs no further chain evaluation.
 struct TwoArcNewton {
   using Vector = Eigen::Vector3d;
   const Robot& robot;
@@ -128,14 +218,18 @@ struct TwoArcNewton {
   double L;  ///< L1 + L2
   Eigen::Matrix3d J;
   int tests = 0;
+  Eigen::Matrix3d R_trial, R_current;   ///< ring-2 rotation (phi = 0)
+  Eigen::Vector2d w2_trial, w2_current;  ///< segment-2 bend
 
-  bool residual(const Eigen::Vector3d& y, Eigen::Vector3d* f) const {
+  bool residual(const Eigen::Vector3d& y, Eigen::Vector3d* f) {
     Eigen::Vector3d q;
-    Eigen::Matrix3d R;
-    Eigen::Vector2d w2;
-    if (!two_arc_chain(robot, y, z2, stem_coupling, &q, &R, &w2)) return false;
+    if (!two_arc_chain<double>(robot, y, z2, stem_coupling, &q, &R_trial, &w2_trial)) return false;
     *f = q - p2;
     return true;
+  }
+  void accept() {
+    R_current = R_trial;
+    w2_current = w2_trial;
   }
   bool done(const Eigen::Vector3d& f) {
     ++tests;
@@ -143,15 +237,7 @@ struct TwoArcNewton {
   }
   double merit(const Eigen::Vector3d& f) const { return f.norm(); }
   bool jacobian(const Eigen::Vector3d& y, const Eigen::Vector3d& /*f*/) {
-    for (int k = 0; k < 3; ++k) {
-      const double h = 1e-6 * (k == 2 ? L : 1.0);
-      Eigen::Vector3d yp = y, ym = y, fp, fm;
-      yp[k] += h;
-      ym[k] -= h;
-      if (!residual(yp, &fp) || !residual(ym, &fm)) return false;
-      J.col(k) = (fp - fm) / (2 * h);
-    }
-    return true;
+    return two_arc_residual(robot, y, p2, z2, stem_coupling, nullptr, &J) && J.allFinite();
   }
   bool step(const Eigen::Vector3d& f, Eigen::Vector3d* dy) const {
     *dy = -J.fullPivLu().solve(f);
@@ -231,16 +317,15 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
     // The first starts are the physically expected branches; the grid only if none of
     // them gives a solution with a non-negative feed.
     if (s == primary && best < 1e6) break;
-    TwoArcNewton prob{robot, p2, z2, stem_coupling, robot.region(1).length + robot.region(2).length, {}, 0};
+    TwoArcNewton prob{robot, p2, z2, stem_coupling, robot.region(1).length + robot.region(2).length, {}, 0,
+                      {}, {}, {}, {}};
     Eigen::Vector3d y = starts[s];
     numerics::NewtonStats st;
     const numerics::NewtonEnd end = numerics::damped_newton(prob, ns, &y, &st);
     its += prob.tests;
     if (end != numerics::NewtonEnd::converged) continue;
-    Eigen::Vector3d q;
-    Eigen::Matrix3d R;
-    Eigen::Vector2d w2;
-    two_arc_chain(robot, y, z2, stem_coupling, &q, &R, &w2);
+    const Eigen::Matrix3d& R = prob.R_current;  // of y (the last accepted point)
+    const Eigen::Vector2d& w2 = prob.w2_current;
     // Prefer a non-negative feed, then the least total bend.
     const double cost = (y.z() < -1e-12 && !any_feed ? 1e6 : 0.0) + y.head<2>().squaredNorm() + w2.squaredNorm();
     if (cost < best) {

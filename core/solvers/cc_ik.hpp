@@ -76,6 +76,15 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
                               const Eigen::Matrix3d& R2, double stem_coupling,
                               const TwoArcSolution* start, bool any_feed = false);
 
+/// The chord equations that solve_two_arcs() solves, at unknowns y = [w1x, w1y, l] (the
+/// world-frame bend of segment 1 at phi = 0 and the feed) for the ring-2 position p2 and
+/// tip tangent z2: *r (if not null) = ring-2 position of the arcs minus p2, and *J (if not
+/// null) its exact Jacobian d r / d y (forward-mode AD). False if segment 2 would have to
+/// bend by pi or more, or the result is not finite.
+bool two_arc_residual(const Robot& robot, const Eigen::Vector3d& y, const Eigen::Vector3d& p2,
+                      const Eigen::Vector3d& z2, double stem_coupling, Eigen::Vector3d* r,
+                      Eigen::Matrix3d* J);
+
 /// Central-axis frames of a TwoArcSolution at `per_region` + 1 evenly spaced stations in
 /// each region (stem, segment 1, segment 2; a station at a region's end is repeated as
 /// the next one's start). region[k] is 0 (stem), 1 or 2; s[k] the arc length [m].
