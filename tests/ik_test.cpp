@@ -260,6 +260,39 @@ TEST(CcIk, TwoArcSolutionsPutRingTwoOnTheTarget) {
   }
 }
 
+TEST(CcIk, TwoArcReachWithTheTipAxisAlongTheBaseIsTheChordBound) {
+  // kChordReach is the maximum of (1 - cos t) / t on (0, pi) ...
+  double best = 0;
+  for (int k = 1; k < 200000; ++k) {
+    const double t = k * std::numbers::pi / 200000;
+    best = std::max(best, (1 - std::cos(t)) / t);
+  }
+  EXPECT_LE(best, detail::kChordReach);
+  EXPECT_GT(best, detail::kChordReach - 1e-12);
+  // ... and the reach of solve_two_arcs with the tip axis along e3: solutions just inside
+  // it, none just outside, and the same answer from the general Newton path (a tilt of
+  // 1e-9 rad does not take the closed-form shortcut).
+  const Robot robot(paper_robot_spec());
+  const double L = robot.region(1).length + robot.region(2).length;
+  const Eigen::Matrix3d tilted = Eigen::AngleAxisd(1e-9, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (double psi : {0.3, 2.0, -2.5}) {
+    const Eigen::Vector2d dir(std::cos(psi), std::sin(psi));
+    for (double f : {0.999, 1.001}) {
+      const Eigen::Vector2d xy = f * detail::kChordReach * L * dir;
+      const Eigen::Vector3d p2(xy.x(), xy.y(), 0.05);
+      const detail::TwoArcSolution a = detail::solve_two_arcs(robot, p2, rot_z(0.4), 0.0, nullptr, true);
+      const detail::TwoArcSolution b = detail::solve_two_arcs(robot, p2, rot_z(0.4) * tilted, 0.0, nullptr, true);
+      EXPECT_EQ(a.ok, f < 1) << "psi " << psi << ", " << f << " of the reach";
+      EXPECT_EQ(b.ok, a.ok) << "psi " << psi << ", " << f << " of the reach";
+      if (a.ok && b.ok) {
+        EXPECT_NEAR(a.feed, b.feed, 1e-7);
+        EXPECT_NEAR(a.beta1.norm(), b.beta1.norm(), 1e-6);
+        EXPECT_NEAR(a.beta1.norm(), a.beta2.norm(), 1e-9);  // equal bends in one plane
+      }
+    }
+  }
+}
+
 // ---- VC IK: derivatives ----------------------------------------------------------------
 
 TEST(IkJacobian, TipToBaseAdMatchesCentralDifferences) {

@@ -299,6 +299,14 @@ TwoArcSolution solve_two_arcs(const Robot& robot, const Eigen::Vector3d& p2,
                               const TwoArcSolution* start, bool any_feed) {
   TwoArcSolution out;
   const Eigen::Vector3d z2 = R2.col(2);
+  if (stem_coupling == 0 && z2.x() == 0 && z2.y() == 0 && z2.z() > 0) {
+    // Tip axis along e3 (e.g. every target of a reachability map at zero tilt): then
+    // theta_2 = theta_1 = theta and p2_xy = L (1 - cos theta) / theta [cos psi, sin psi],
+    // whose reach is at most kChordReach L. Beyond it there is no solution, and Newton
+    // from all the starts would only prove it slowly (about 25 times a solvable target).
+    const double L = robot.region(1).length + robot.region(2).length;
+    if (std::hypot(p2.x(), p2.y()) > kChordReach * L * (1 + 1e-12)) return out;
+  }
   // Newton with backtracking (any decrease of |r|, 12 halvings) from each start; a start
   // that has not gained a factor 10 after 8 iterations is abandoned (another branch or
   // none). 30 convergence tests: 29 steps (the loop this replaced took a 30th step whose

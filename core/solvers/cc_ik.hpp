@@ -68,6 +68,11 @@ struct TwoArcSolution {
   double base_rotation = 0;  ///< [rad]
   int iterations = 0;
 };
+/// max over theta in (0, pi) of (1 - cos theta) / theta, at theta = 2.33112237...: the
+/// lateral reach of two CC arcs of total length L with the tip axis along the base's is
+/// kChordReach L (their ends' tangents equal, the two bends are equal and in one plane).
+inline constexpr double kChordReach = 0.7246113537767085;
+
 /// Newton on the chord equations (core/solvers/cc_ik.hpp) from a few deterministic starts (and
 /// from `start` first, if given); the least-bent solution wins, among those with a
 /// non-negative feed unless `any_feed` (an initial guess whose feed is then clamped: a
