@@ -12,6 +12,7 @@
 
 #include "core/solvers/cc.hpp"
 #include "core/solvers/cc_ik.hpp"
+#include "core/solvers/shooting.hpp"
 #include "core/numerics/newton.hpp"
 #include "core/numerics/so3.hpp"
 
@@ -106,66 +107,25 @@ bool shoot_backward(const Robot& robot, const ResolvedConditions& rc, Integrator
 template <class T>
 struct FwdScratch {
   std::vector<RegionParams<T>> params;
-  std::vector<Vec2<T>> mu;
   StepScratch<T> sc;
 };
 
-/// detail::shoot() (core/solvers/shooting.hpp) with feed and phi of scalar type T. The stem is
-/// always integrated (with zero-length steps when l = 0, which leave the state as is).
+/// detail::shoot() (core/solvers/shooting.hpp) with feed and phi of scalar type T: the same
+/// shooting (detail::shoot_from), another stem. The stem is always integrated, in steps of
+/// the dual length l / steps (zero-length steps when l = 0 leave the state's value as is,
+/// not its derivative in l).
 template <class T>
 bool shoot_forward(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
                    const T* x, const T& feed, const T& phi, T* res, State<T>* ring_n,
                    FwdScratch<T>& f) {
-  const int n = robot.num_segments();
-  f.mu.resize(n);
-  for (int k = 0; k < n; ++k) f.mu[k] = Vec2<T>(x[6 + 2 * k], x[7 + 2 * k]);
-  f.params.resize(n + 1);
-  for (int i = 0; i <= n; ++i) f.params[i] = region_params<T>(robot, rc, i, f.mu);
-  State<T> y;
-  y.p.setZero();
-  y.set_rotation(rot_z(phi));
-  y.set_world_load(Vec3<T>(x[0], x[1], x[2]), Vec3<T>(x[3], x[4], x[5]));
-  y.U.setZero();
   const T h0 = feed * (1.0 / steps);
-  for (int k = 0; k < steps; ++k) {
-    step(method, f.params[0], h0, &y, &f.sc.k1, &f.sc.k2, &f.sc.k3, &f.sc.k4, &f.sc.tmp);
-  }
-  for (int i = 1; i <= n; ++i) {
-    const RegionParams<T>& P = f.params[i];
-    const double h = robot.region(i).length / steps;
+  const auto stem = [&](State<T>* y, const RegionParams<T>& P0) {
     for (int k = 0; k < steps; ++k) {
-      step(method, P, h, &y, &f.sc.k1, &f.sc.k2, &f.sc.k3, &f.sc.k4, &f.sc.tmp);
+      step(method, P0, h0, y, &f.sc.k1, &f.sc.k2, &f.sc.k3, &f.sc.k4, &f.sc.tmp);
     }
-    const int seg = i - 1;
-    const double Lall = robot.spec().segments[seg].rod_total_length;
-    const Vec2<T> rq = y.U - rc.alpha[seg].template cast<T>() - f.mu[seg] * Lall;
-    res[6 + 2 * seg] = rq.x();
-    res[7 + 2 * seg] = rq.y();
-    Vec3<T> v, u;
-    strains(P, y, &v, &u);
-    const Vec3<T> b = segment_rod_moment_body<T>(robot, seg, f.mu[seg], v);
-    Vec3<T> F = rc.ring_force[seg].template cast<T>();
-    Vec3<T> M = rc.ring_moment[seg].template cast<T>();
-    if (i == n) {
-      const Vec3<T> lever = y.R.col(2) * robot.end_effector_length();
-      F += rc.tip_force.template cast<T>();
-      M += lever.cross(rc.tip_force.template cast<T>()) + rc.tip_moment.template cast<T>();
-      const Vec3<T> rn = y.n - F;
-      const Vec3<T> rm = y.R * (y.mb + b) - M;
-      for (int a = 0; a < 3; ++a) {
-        res[a] = rn[a];
-        res[3 + a] = rm[a];
-      }
-      *ring_n = y;
-    } else {
-      y.n -= F;
-      y.mb += b - y.R.transpose() * M;
-    }
-  }
-  for (int k = 0; k < 6 + 2 * n; ++k) {
-    if (!std::isfinite(value_of(res[k]))) return false;
-  }
-  return true;
+  };
+  return detail::shoot_from<T>(robot, rc, method, steps, x, rot_z(phi), stem, res, ring_n, nullptr,
+                               f.params, f.sc, detail::NoObserver{});
 }
 
 /// Columns [first, first + K) of the derivatives with respect to w = [x (N), l, phi] of

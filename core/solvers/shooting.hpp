@@ -1,9 +1,12 @@
 // Base-to-tip integration of the FK shooting problem, templated on the scalar.
-// Internal to core (fk.cpp, stiffness); kept in a header so other solvers can reuse it.
+// Internal to core (fk.cpp, stiffness, rod loads, the IK's pose Jacobian in ik.cpp); kept in
+// a header so other solvers can reuse it.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "core/model/pose.hpp"
@@ -18,13 +21,24 @@ struct NoObserver {
   void operator()(double, int, const State<T>&, const RegionParams<T>&) {}
 };
 
-/// Integrates base to tip for unknowns x (size 6 + 2n, scalar T) and writes the 6 + 2n
-/// residuals. `tip_state` receives the state at ring n (proximal side). `ring_poses`
-/// (may be null) receives value poses of rings 1..n. Returns false on non-finite values.
-template <class T, class Observer>
-bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
-           const T* x, T* res, State<T>* tip_state, std::vector<Pose>* ring_poses,
-           std::vector<RegionParams<T>>& params, StepScratch<T>& sc, Observer&& observe) {
+/// The stem of shoot_from(): of length rc.feed, integrated and observed as the segments are
+/// (the FK's). The IK's pose Jacobian passes a callable instead (core/solvers/ik.cpp).
+struct FeedStem {};
+
+/// The forward shooting, base to tip, for unknowns x (size 6 + 2n, scalar T): from the base
+/// state (rotation R0, base load x[0..5] in world) through the stem and segments 1..n with
+/// the ring conditions; writes the 6 + 2n residuals. The stem is FeedStem{}, or a callable
+/// stem(State<T>* y, const RegionParams<T>& P0) that integrates it (not observed) when its
+/// length is an unknown. `tip_state` receives the state at ring n (proximal side),
+/// `ring_poses` (may be null) value poses of rings 1..n. Returns false on non-finite values.
+/// One loop for the stem and the segments: the scalar step has one call site and GCC
+/// inlines it (with two, it stayed out of line: 1.4 % more instructions per FK
+/// integration, callgrind on BM_fk_integration).
+template <class T, class Stem, class Observer>
+bool shoot_from(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
+                const T* x, const Mat3<T>& R0, const Stem& stem, T* res, State<T>* tip_state,
+                std::vector<Pose>* ring_poses, std::vector<RegionParams<T>>& params,
+                StepScratch<T>& sc, Observer&& observe) {
   const int n = robot.num_segments();
   std::vector<Vec2<T>>& mu = sc.mu;
   mu.resize(n);
@@ -34,11 +48,17 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
 
   State<T> y;
   y.p.setZero();
-  y.set_rotation(rot_z(rc.base_rotation).template cast<T>());
+  y.set_rotation(R0);
   y.set_world_load(Vec3<T>(x[0], x[1], x[2]), Vec3<T>(x[3], x[4], x[5]));
   y.U.setZero();
+  int first = 1;
+  if constexpr (std::is_same_v<Stem, FeedStem>) {
+    if (rc.feed > 0) first = 0;
+  } else {
+    stem(&y, params[0]);
+  }
   double s = 0;
-  for (int i = (rc.feed > 0 ? 0 : 1); i <= n; ++i) {
+  for (int i = first; i <= n; ++i) {
     const RegionParams<T>& P = params[i];
     const double len = (i == 0) ? rc.feed : robot.region(i).length;
     const double h = len / steps;
@@ -88,6 +108,19 @@ bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, 
     if (!std::isfinite(value_of(res[k]))) return false;
   }
   return true;
+}
+
+/// Integrates base to tip for unknowns x (size 6 + 2n, scalar T) and writes the 6 + 2n
+/// residuals: shoot_from() with the base rotation and the feed of rc. `tip_state` receives
+/// the state at ring n (proximal side). `ring_poses` (may be null) receives value poses of
+/// rings 1..n. Returns false on non-finite values.
+template <class T, class Observer>
+bool shoot(const Robot& robot, const ResolvedConditions& rc, Integrator method, int steps,
+           const T* x, T* res, State<T>* tip_state, std::vector<Pose>* ring_poses,
+           std::vector<RegionParams<T>>& params, StepScratch<T>& sc, Observer&& observe) {
+  return shoot_from<T>(robot, rc, method, steps, x, rot_z(rc.base_rotation).template cast<T>(),
+                       FeedStem{}, res, tip_state, ring_poses, params, sc,
+                       std::forward<Observer>(observe));
 }
 
 }  // namespace vcmap::detail
