@@ -17,8 +17,8 @@
 //    predicted from the last one); the Jacobian either with every residual (linearize) or
 //    on its own after the convergence test (jacobian), which keeps the accepted trial's
 //    residual; optionally abandons a start whose merit falls too slowly. Used by the lumped
-//    rod (Armijo, linearize), the CC two-arc chord reduction (Armijo on |r|, central
-//    differences, abandonment) and the disk model (Deuflhard).
+//    rod (Armijo, linearize), the CC two-arc chord reduction (Armijo on |r|, a forward-mode
+//    AD Jacobian, abandonment) and the disk model (Deuflhard).
 //  * broyden_iterate: quasi-Newton steps with good Broyden updates of a given Jacobian,
 //    scalar residuals only, ending at the first step without decrease. Used by the warm
 //    starts of the FK and of the tip-to-base IK.
