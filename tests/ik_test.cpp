@@ -433,6 +433,32 @@ TEST(IkWarmStart, BaseResidualMovesWithTheTarget) {
   EXPECT_EQ(r1.tail<2>(), r0.tail<2>());
 }
 
+TEST(IkContinuation, GivesUpWhenThePathOfSolutionsLeavesTheFeedBound) {
+  // [-30, -60, 90] mm under 20 g, feed <= 80 mm: reachable unloaded, not loaded, because
+  // the load path's feed reaches 80 mm at about 70 % of the load. The continuation must
+  // stop there (a few stages), not spend its budget of 3 max_iterations creeping towards
+  // it, and the closest pose must be the one found without any continuation.
+  const Robot robot(paper_robot_spec());
+  IkWorkspace ws(robot);
+  IkConditions c;
+  c.target.p = {-0.03, -0.06, 0.09};
+  c.loads.tip_force = kWeight20g;
+  IkOptions o;
+  o.max_feed = 80e-3;
+  const IkSolution with = solve_ik(robot, ws, c, nullptr, o);
+  IkOptions no = o;
+  no.continuation = false;
+  const IkSolution without = solve_ik(robot, ws, c, nullptr, no);
+  EXPECT_EQ(with.summary.status, IkStatus::unreachable) << with.summary.message;
+  EXPECT_EQ(without.summary.status, IkStatus::unreachable) << without.summary.message;
+  EXPECT_TRUE(with.summary.continuation);
+  EXPECT_FALSE(without.summary.continuation);
+  EXPECT_LT(with.summary.iterations - without.summary.iterations, o.max_iterations);
+  EXPECT_GT(with.position_error, 1e-3);
+  EXPECT_NEAR(with.position_error, without.position_error, 1e-9);
+  EXPECT_NEAR(with.feed, without.feed, 1e-7);
+}
+
 TEST(IkWarmStart, WithoutColdFallbackAFailedWarmStartEndsAtOnce) {
   // A warm start of another target far away, on a budget too small for it: with the
   // fallback the solve goes on to the cold start (more integrations); without it, it
