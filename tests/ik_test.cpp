@@ -328,6 +328,19 @@ TEST(IkJacobian, TipToBaseAdMatchesCentralDifferences) {
   }
 }
 
+/// `rc` with component `col` of q = [alpha_1 (2), alpha_2 (2), feed, base rotation] moved by h.
+ResolvedConditions moved_q(const ResolvedConditions& rc, int col, double h) {
+  ResolvedConditions r = rc;
+  if (col < 4) {
+    r.alpha[col / 2][col % 2] += h;
+  } else if (col == 4) {
+    r.feed += h;
+  } else {
+    r.base_rotation += h;
+  }
+  return r;
+}
+
 TEST(IkJacobian, PoseSensitivityMatchesCentralDifferencesOfFkSolves) {
   const Robot robot(paper_robot_spec());
   Workspace ws(robot);
@@ -348,19 +361,8 @@ TEST(IkJacobian, PoseSensitivityMatchesCentralDifferencesOfFkSolves) {
       return frame == IkFrame::tip ? t.tip : t.rings.back();
     };
     for (int col = 0; col < 6; ++col) {
-      const double h = col == 4 ? 1e-6 : 1e-6;
-      ResolvedConditions rp = s.conditions, rm = s.conditions;
-      if (col < 4) {
-        rp.alpha[col / 2][col % 2] += h;
-        rm.alpha[col / 2][col % 2] -= h;
-      } else if (col == 4) {
-        rp.feed += h;
-        rm.feed -= h;
-      } else {
-        rp.base_rotation += h;
-        rm.base_rotation -= h;
-      }
-      const Pose a = pose(rp), b = pose(rm);
+      const double h = 1e-6;
+      const Pose a = pose(moved_q(s.conditions, col, h)), b = pose(moved_q(s.conditions, col, -h));
       Eigen::VectorXd fd(6);
       fd.head<3>() = (a.p - b.p) / (2 * h);
       const Eigen::Matrix3d W = a.R * b.R.transpose();
@@ -393,19 +395,8 @@ TEST(IkJacobian, UnknownsSensitivityMatchesCentralDifferencesOfFkSolves) {
   EXPECT_GT(S.rightCols(2).topRows(6).cwiseAbs().maxCoeff(), 1e-3);
   for (int col = 0; col < 6; ++col) {
     const double h = 1e-6;
-    ResolvedConditions rp = s.conditions, rm = s.conditions;
-    if (col < 4) {
-      rp.alpha[col / 2][col % 2] += h;
-      rm.alpha[col / 2][col % 2] -= h;
-    } else if (col == 4) {
-      rp.feed += h;
-      rm.feed -= h;
-    } else {
-      rp.base_rotation += h;
-      rm.base_rotation -= h;
-    }
-    const FkSolution a = solve_fk_resolved(robot, ws, rp, nullptr, o);
-    const FkSolution b = solve_fk_resolved(robot, ws, rm, nullptr, o);
+    const FkSolution a = solve_fk_resolved(robot, ws, moved_q(s.conditions, col, h), nullptr, o);
+    const FkSolution b = solve_fk_resolved(robot, ws, moved_q(s.conditions, col, -h), nullptr, o);
     ASSERT_TRUE(a.summary.ok() && b.summary.ok());
     const Eigen::VectorXd fd = (a.x - b.x) / (2 * h);
     for (int k = 0; k < N; ++k) {

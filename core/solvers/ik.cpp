@@ -505,8 +505,8 @@ class Dls {
         // The predictor-corrector step of the FK inside the IK: start from the tangent
         // x(q) ~ x + dx/dq dq at the current point (the implicit function theorem, from
         // the pose Jacobian's pass) with its exact shooting Jacobian, not from x itself
-        // with the solve's last (quasi-Newton) one: a 0.5 rad step of the actuation took
-        // 11 integrations to converge from x, about 3 from the tangent.
+        // with the solve's last (quasi-Newton) one: small steps then converge in 2-4
+        // integrations instead of 6-11 (docs/model.md §7.3).
         const Eigen::VectorXd xp = cur_.x + dx_dz_ * (z - cur_z_);
         if (xp.allFinite()) {
           g.x = xp;
