@@ -184,8 +184,10 @@ struct Engine::Worker {
   /// IK buffers of the current design (IK studies).
   std::optional<IkWorkspace> iws;
   std::size_t iws_design = kNone;
-  /// The run's shared chain of row starts (nullptr: compute_row, no cache).
+  /// The run's shared chains of row starts, FK or IK studies' (nullptr: compute_row, no
+  /// cache).
   detail::RowStarts* starts = nullptr;
+  detail::IkRowStarts* ik_starts = nullptr;
 };
 
 namespace {
@@ -455,12 +457,26 @@ constexpr int kIkPredictAfterPoints = 4;
 constexpr int kIkPredictAbove = 4;
 }  // namespace
 
-void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
+detail::IkRowStart Engine::ik_row_start_guess(std::size_t row, Worker& w) const {
+  detail::IkRowStart start;
+  const std::optional<std::size_t> parent = row_start_parent(row);
+  if (!parent) return start;
+  if (w.ik_starts && w.ik_starts->find(*parent, &start)) return start;
+  RowResult scratch;
+  solve_ik_row(*parent, w, &scratch, &start);  // caches it too
+  return start;
+}
+
+void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out, detail::IkRowStart* first) const {
   const std::vector<GridAxis>& axes = study_.axes;
   const std::size_t A = axes.size();
-  const std::size_t Lrow = study_.row_length();
+  const std::size_t Lrow = first ? std::min<std::size_t>(study_.row_length(), 1) : study_.row_length();
   const Columns& C = *cols_;
   const IkOptions& opt = study_.ik.options;
+  // The first point starts where the previous row's first point converged (IK, CC
+  // command and stiffness chains: detail::IkRowStart), computed before w.idx is set (it
+  // may solve that point on this worker).
+  detail::IkRowStart start = ik_row_start_guess(row, w);
   out->reset(layout_);
   out->row = row;
   w.idx.assign(A, 0);
@@ -487,6 +503,10 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
 
   IkGuess guess;
   bool have_guess = false;
+  if (start.ik) {
+    guess = std::move(*start.ik);
+    have_guess = true;
+  }
   // The IK chain's predictor (detail::RowPredictor) on the tip-to-base unknowns
   // (mu_1, mu_2, feed), in the row parameter.
   detail::RowPredictor ik_pred;
@@ -502,10 +522,25 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
   // (stiffness), each with the FK rows' predictor and carried Jacobian in the row
   // parameter.
   detail::FkChain cmd_chain, stiff_chain;
+  for (auto [chain, g] : {std::pair{&cmd_chain, &start.cmd}, std::pair{&stiff_chain, &start.stiff}}) {
+    if (!*g) continue;
+    chain->guess = std::move(**g);
+    chain->have = true;
+  }
+  // What this row's first point leaves for the next row's (cached, and in *first).
+  detail::IkRowStart next_start;
+  auto put_start = [&](std::size_t j) {
+    if (j != 0) return;
+    if (w.ik_starts) w.ik_starts->put(row, first_of_last_outer(row), next_start);
+    if (first) *first = next_start;
+  };
   const std::vector<double>& row_values = axes[A - 1].values[0];
   auto row_value = [&](std::size_t j) { return j < row_values.size() ? row_values[j] : kNaN; };
-  // FK of `c` at point j on the point's robot along `chain` (solve_chained_fk).
-  auto fk_at = [&](std::size_t j, const Robot& robot, const Conditions& c, detail::FkChain* chain) {
+  // FK of `c` at point j on the point's robot along `chain` (solve_chained_fk; at j = 0
+  // chained from the previous row, with a fresh Jacobian as FK rows do); at j = 0 its
+  // converged solution goes to *start0.
+  auto fk_at = [&](std::size_t j, const Robot& robot, const Conditions& c, detail::FkChain* chain,
+                   std::optional<FkGuess>* start0) {
     ResolvedConditions rc;
     std::string err;
     if (!resolve_conditions(robot, c, &rc, &err)) {
@@ -513,8 +548,10 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       return FkSolution{};
     }
     int iterations = 0, integrations = 0;
-    return solve_chained_fk(robot, w.iws->fk, rc, FkOutputs{}, row_value(j), row_value(j + 1), false,
-                            chain, &iterations, &integrations);
+    FkSolution f = solve_chained_fk(robot, w.iws->fk, rc, FkOutputs{}, row_value(j), row_value(j + 1),
+                                    j == 0, chain, &iterations, &integrations);
+    if (j == 0 && f.summary.ok()) *start0 = f.as_guess();
+    return f;
   };
   for (std::size_t j = 0; j < Lrow; ++j) {
     w.idx[A - 1] = j;
@@ -532,15 +569,18 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       cmd_chain.reset();
       stiff_chain.reset();
       mark_infeasible(C, out, j);
+      put_start(j);  // empty
       continue;
     }
     if (w.iws_design != design || !w.iws) {
       w.iws.emplace(*robot);
       w.iws_design = design;
-      have_guess = false;  // guesses of another robot
-      ik_pred.reset();
-      cmd_chain.reset();
-      stiff_chain.reset();
+      if (j > 0) {  // guesses of another robot (a row start is of this point's robot)
+        have_guess = false;
+        ik_pred.reset();
+        cmd_chain.reset();
+        stiff_chain.reset();
+      }
     }
     const IkConditions ic = ik_conditions(*robot, w.idx);
 
@@ -621,6 +661,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
       // The row's warm start (issue 18): for a far next target, from its cold guess plus
       // this point's offset from its own cold guess.
       guess.cold_offset_above = kIkColdOffsetAbove;
+      if (j == 0) next_start.ik = guess;
       Eigen::VectorXd z;
       if (!predicted_now) last_plain = integrations;
       if (ik_unknowns(guess, &z)) {
@@ -636,7 +677,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
     if ((C.compliance >= 0 || need_loads) && ok) {
       // The tip compliance and rod loads at the IK solution: the FK at the IK actuation
       // (chained along the row), then the implicit-function compliance as in FK studies.
-      const FkSolution f = fk_at(j, *robot, sol.fk_conditions(ic.loads), &stiff_chain);
+      const FkSolution f = fk_at(j, *robot, sol.fk_conditions(ic.loads), &stiff_chain, &next_start.stiff);
       if (f.summary.ok()) store_compliance(w, *robot, design, f, out, j);
       store_rod_loads(C, C.vpp, *robot, f.summary.ok() ? &f : nullptr, study_.solver, out, j);
       if (f.summary.ok()) {
@@ -665,7 +706,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
         fc.feed = cc.feed;
         fc.base_rotation = cc.base_rotation;
         fc.loads = ic.loads;
-        const FkSolution f = fk_at(j, *robot, fc, &cmd_chain);
+        const FkSolution f = fk_at(j, *robot, fc, &cmd_chain, &next_start.cmd);
         if (f.summary.ok()) {
           const Pose& reached = frame_pose(f);
           put1(C.cmd_pos_err, j, (reached.p - ic.target.p).norm());
@@ -675,6 +716,7 @@ void Engine::solve_ik_row(std::size_t row, Worker& w, RowResult* out) const {
         }
       }
     }
+    put_start(j);
   }
 }
 
@@ -779,9 +821,19 @@ bool Engine::refresh_jacobian(const Robot& robot, Workspace& ws, const ResolvedC
 
 bool Engine::chains_along(std::size_t axis) const {
   const std::size_t A = study_.axes.size();
-  return study_.kind == StudyKind::fk && study_.cold.warm_start && axis + 1 < A &&
-         study_.axes[axis].size() >= 2 &&
-         std::find(design_axes_.begin(), design_axes_.end(), static_cast<int>(axis)) == design_axes_.end();
+  if (study_.kind != StudyKind::fk && study_.kind != StudyKind::ik) return false;
+  if (!study_.cold.warm_start || axis + 1 >= A || study_.axes[axis].size() < 2) return false;
+  if (std::find(design_axes_.begin(), design_axes_.end(), static_cast<int>(axis)) != design_axes_.end()) return false;
+  // IK rows chain along target positions only: from another orientation or other loads
+  // the previous row's solution is a worse start than the cold guess (measured on the
+  // paper robot: 14 integrations against 5 after a 15 deg tilt, 17-22 against 13 from
+  // 10 g to 30 g at the tip, 6-7 against 10 from 6 mm away).
+  if (study_.kind == StudyKind::ik) {
+    for (const Parameter& p : study_.axes[axis].params) {
+      if (p.target != Target::target_x && p.target != Target::target_y && p.target != Target::target_z) return false;
+    }
+  }
+  return true;
 }
 
 bool Engine::first_of_last_outer(std::size_t row) const {
@@ -1061,10 +1113,12 @@ RunSummary Engine::run_impl(const std::vector<std::size_t>* rows_in, const RowSo
   };
   // The chain of row starts (detail::RowStarts), shared by the workers.
   detail::RowStarts starts(4 * static_cast<std::size_t>(threads) + 16);
+  detail::IkRowStarts ik_starts(4 * static_cast<std::size_t>(threads) + 16);
   auto do_row = [&](std::size_t r, Worker& w) {
     if (stopping()) return;
     try {
       w.starts = &starts;
+      w.ik_starts = &ik_starts;
       std::unique_ptr<RowResult> res = pool.take();
       solve_row(r, w, res.get());
       if (options.encode) options.encode(*res);

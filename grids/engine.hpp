@@ -42,6 +42,7 @@ namespace vcmap::grid {
 
 namespace detail {
 struct FkChain;
+struct IkRowStart;
 }
 
 /// Parallel backend.
@@ -187,7 +188,8 @@ class Engine {
   bool refresh_jacobian(const Robot& robot, Workspace& ws, const ResolvedConditions& rc,
                         FkSolution* sol, int* integrations) const;
   /// Whether row starts chain along outer axis `axis` (detail::RowStarts): a warm-started
-  /// FK study, an outer axis of two or more values that sets no design parameter.
+  /// FK or IK study, an outer axis of two or more values that sets no design parameter
+  /// (IK: target positions only).
   bool chains_along(std::size_t axis) const;
   /// The row whose first point the first point of `row` starts from: the previous index
   /// of the last outer axis, or at that axis's chain heads the previous index of the
@@ -201,7 +203,13 @@ class Engine {
   /// The first point of `row` solved from row_start_guess(row) (nullopt if it failed or is
   /// invalid), with the refreshed Jacobian, as the row itself solves it.
   std::optional<FkGuess> row_start(std::size_t row, Worker& w) const;
-  void solve_ik_row(std::size_t row, Worker& w, RowResult* out) const;
+  /// An IK study's row. With `first`, only the row's first point, whose chains' states
+  /// go to *first (the row start the next row's first point starts from).
+  void solve_ik_row(std::size_t row, Worker& w, RowResult* out, detail::IkRowStart* first = nullptr) const;
+  /// IK studies: the start of the first point of `row`, what the first point of its
+  /// parent row (row_start_parent) left; empty without a parent. From the run's cache,
+  /// or solved again (solve_ik_row with `first`).
+  detail::IkRowStart ik_row_start_guess(std::size_t row, Worker& w) const;
   /// Disk studies (grids/disk_rows.cpp): the VCM and the disk model at each point of the
   /// row, each disk solve warm-started from the last converged point of the row.
   void solve_disk_row(std::size_t row, std::vector<std::size_t>* idx, RowResult* out) const;

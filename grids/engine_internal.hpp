@@ -219,13 +219,15 @@ struct FkChain {
 /// The chain heads chain in turn along the outer axis before (Engine::row_start_parent).
 /// The cache is shared by the workers of one run; a start that is missing (evicted, or
 /// being computed by another thread) is computed again from its chain head, at most
-/// kLength - 1 warm solves.
-class RowStarts {
+/// kLength - 1 warm solves. Start: what the next row's first point starts from
+/// (std::optional<FkGuess> in FK studies, IkRowStart in IK studies).
+template <typename Start>
+class RowStartCache {
  public:
   static constexpr std::size_t kLength = 8;  ///< rows per chain, at most
-  explicit RowStarts(std::size_t capacity) : capacity_(std::max<std::size_t>(capacity, 4)) {}
-  /// True if the start of `row` is known; *g is then its guess (nullopt: it failed).
-  bool find(std::size_t row, std::optional<FkGuess>* g) const {
+  explicit RowStartCache(std::size_t capacity) : capacity_(std::max<std::size_t>(capacity, 4)) {}
+  /// True if the start of `row` is known; *g is then its start.
+  bool find(std::size_t row, Start* g) const {
     std::lock_guard<std::mutex> lock(m_);
     for (const auto* m : {&rows_, &heads_}) {
       auto it = m->find(row);
@@ -237,7 +239,7 @@ class RowStarts {
   }
   /// Stores the start of `row`; `head`: a start that begins a chain along the last outer
   /// axis (kept longer: the next head starts from it, many rows later).
-  void put(std::size_t row, bool head, const std::optional<FkGuess>& g) {
+  void put(std::size_t row, bool head, const Start& g) {
     std::lock_guard<std::mutex> lock(m_);
     auto& m = head ? heads_ : rows_;
     m.insert_or_assign(row, g);
@@ -246,9 +248,21 @@ class RowStarts {
 
  private:
   mutable std::mutex m_;
-  std::map<std::size_t, std::optional<FkGuess>> rows_, heads_;
+  std::map<std::size_t, Start> rows_, heads_;
   std::size_t capacity_;
 };
+
+/// FK rows: the converged first point of a row (nullopt: it failed).
+using RowStarts = RowStartCache<std::optional<FkGuess>>;
+
+/// IK rows: what the first point of a row left for the next row's first point, the
+/// chains of Engine::solve_ik_row (each nullopt where that solve failed or did not run).
+struct IkRowStart {
+  std::optional<IkGuess> ik;     ///< the VC IK solution
+  std::optional<FkGuess> cmd;    ///< the VC FK at the CC command
+  std::optional<FkGuess> stiff;  ///< the VC FK at the IK actuation (compliance, rod loads)
+};
+using IkRowStarts = RowStartCache<IkRowStart>;
 
 }  // namespace detail
 

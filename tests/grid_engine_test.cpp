@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstring>
 #include <map>
-#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
@@ -114,32 +113,7 @@ TEST(GridEngine, RowStartsChainAndStayBitIdenticalInAnyOrder) {
   ASSERT_EQ(ref.size(), 20u);
   // Every row alone (no cache: its chain is computed again), in reverse order, and runs
   // of a few rows (a resumed run) on both backends: the same bits.
-  for (std::size_t row : {19u, 13u, 9u, 8u, 7u, 1u, 0u}) {
-    RowResult single;
-    e.compute_row(row, &single);
-    EXPECT_TRUE(bitwise_equal(single, ref.at(row))) << "row " << row;
-  }
-  for (Backend b : {Backend::tbb, Backend::openmp}) {
-    std::vector<std::size_t> rows(20);
-    for (std::size_t r = 0; r < rows.size(); ++r) rows[r] = rows.size() - 1 - r;
-    std::map<std::size_t, RowResult> got;
-    std::mutex m;
-    EngineOptions o;
-    o.backend = b;
-    o.threads = 2;
-    e.run(rows, o, [&](const RowResult& r) {
-      std::lock_guard<std::mutex> lock(m);
-      got.emplace(r.row, r);
-    });
-    ASSERT_EQ(got.size(), 20u);
-    for (const auto& [row, r] : ref) EXPECT_TRUE(bitwise_equal(r, got.at(row))) << "row " << row;
-    got.clear();
-    e.run({17, 3, 12}, o, [&](const RowResult& r) {
-      std::lock_guard<std::mutex> lock(m);
-      got.emplace(r.row, r);
-    });
-    for (const auto& [row, r] : got) EXPECT_TRUE(bitwise_equal(r, ref.at(row))) << "row " << row;
-  }
+  testing::expect_rows_independent_of_order(e, ref, {19, 13, 9, 8, 7, 1, 0}, {17, 3, 12});
   // The chained starts equal cold solves and cost less than the cold one of their chain.
   const Engine cold(load(std::string(kChainStudy) + "solver: {warm_start: false}\n"));
   const auto c = run_rows(cold, Backend::tbb, 1);

@@ -11,6 +11,7 @@
 #include <map>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "core/solvers/cc.hpp"
 #include "core/solvers/fk.hpp"
@@ -535,6 +536,113 @@ outputs: {rod_displacements: true}
     const auto other = run_rows(warm, bk, 2);
     for (const auto& [row, r] : a) EXPECT_TRUE(bitwise_equal(r, other.at(row))) << "row " << row;
   }
+}
+
+
+/// Outer axes of 2 x 10 values under a tip weight: chains of IK row starts along target_y
+/// (heads at rows 0 and 8, RowStarts::kLength), the heads chained along target_z.
+const char* kIkChainStudy = R"(
+kind: ik
+ik: {target: {position: [0mm, 0mm, 90mm]}, max_feed: 80mm}
+conditions: {tip_force: [0, 20g, 0]}
+outputs: {cc: true, cc_command: true, rod_displacements: true, stiffness: true}
+axes:
+  - {param: target_z, values: [85mm, 91mm]}
+  - {param: target_y, linspace: [-27mm, 27mm, 10]}
+  - {param: target_x, linspace: [-20mm, 20mm, 5]}
+)";
+
+// IK rows chain their first points along the outer target-position axes as FK rows do
+// (issue 18): the first point of a row starts from the first point of the previous row
+// (the VC IK, the FK at the CC command and the FK at the IK solution). The result of a
+// row does not depend on which rows ran before it, on which thread, or on whether its
+// chain was cached or solved again; the chained points equal cold solves and cost fewer
+// integrations than cold starts. Along a tilt or a load axis rows do not chain.
+TEST(IkStudy, RowStartsChainAndStayBitIdenticalInAnyOrder) {
+  const Engine e(load(kIkChainStudy));
+  ASSERT_EQ(e.study().row_count(), 20u);
+  const auto ref = run_rows(e, Backend::tbb, 1);
+  ASSERT_EQ(ref.size(), 20u);
+  testing::expect_rows_independent_of_order(e, ref, {19, 13, 10, 9, 8, 7, 1, 0}, {17, 3, 12});
+  const Engine cold(load(std::string(kIkChainStudy) + "solver: {warm_start: false}\n"));
+  const auto c = run_rows(cold, Backend::tbb, 2);
+  const int integ = e.layout().index("integrations");
+  const int comp = e.layout().index("compliance");
+  ASSERT_GE(integ, 0);
+  ASSERT_GE(comp, 0);
+  const std::size_t L = e.study().row_length();
+  long along_y = 0, along_y_cold = 0;
+  for (const auto& [row, r] : ref) {
+    const RowResult& rc = c.at(row);
+    for (std::size_t j = 0; j < L; ++j) {
+      ASSERT_EQ(status(e, r, "status", j), 0) << "row " << row << " point " << j;
+      ASSERT_EQ(status(cold, rc, "status", j), 0);
+      expect_same_rod_displacements(e, r, cold, rc, j);
+      EXPECT_NEAR(*values(e, r, "feed", j), *values(cold, rc, "feed", j), 1e-8);
+      EXPECT_NEAR(*values(e, r, "cc_command_position_error", j),
+                  *values(cold, rc, "cc_command_position_error", j), 1e-9);
+      // The tip compliance (6 x 6: m/N, rad/N and rad/(N m) blocks), block by block
+      // within 1e-6 of the block's size: the FK at the IK solution is chained too.
+      const int nc = e.layout().values_per_point(comp);
+      ASSERT_EQ(nc, 36);
+      const Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> ca(r.columns[comp].f64.data() + j * nc),
+          cb(rc.columns[comp].f64.data() + j * nc);
+      for (int bi = 0; bi < 6; bi += 3) {
+        for (int bj = 0; bj < 6; bj += 3) {
+          const double size = cb.block<3, 3>(bi, bj).norm();
+          EXPECT_LE((ca.block<3, 3>(bi, bj) - cb.block<3, 3>(bi, bj)).norm(), 1e-6 * size)
+              << "row " << row << " point " << j << " block " << bi << bj;
+        }
+      }
+    }
+    // The first point: rows 0 and 8 are heads (cold guess), the others chained.
+    if (row != 0 && row != 8) {
+      along_y += r.columns[integ].i32[0];
+      along_y_cold += rc.columns[integ].i32[0];
+    }
+  }
+  EXPECT_LT(static_cast<double>(along_y), 0.75 * static_cast<double>(along_y_cold))
+      << "chained " << along_y << " cold " << along_y_cold;
+}
+
+// Without loads, on evenly spaced rods, the cold guess is the solution itself (circular
+// arcs: docs/model.md §5.3), so a warm point starts there rather than from its
+// neighbour's solution: one integration, or two or three where the integrator's
+// truncation error at large bends (segment 1 beyond about 100 deg) leaves a residual
+// above the tolerance. Before the rule: 3 to 10 integrations per warm point on the
+// shipped unloaded IK grids (5.1 per converged point on ik_orientation.yaml, 1.9 after).
+TEST(IkStudy, UnloadedWarmPointsStartFromTheExactArcs) {
+  const std::string text = R"(
+kind: ik
+ik: {target: {position: [0mm, 0mm, 90mm]}, max_feed: 80mm}
+axes:
+  - {param: target_y, values: [-20mm, 10mm]}
+  - {param: target_x, linspace: [-30mm, 30mm, 31]}
+outputs: {cc: true, cc_command: true, rod_displacements: true}
+)";
+  const Engine warm(load(text));
+  const Engine cold(load(text + "solver: {warm_start: false}\n"));
+  const auto a = run_rows(warm, Backend::tbb, 1);
+  const auto b = run_rows(cold, Backend::tbb, 2);
+  const int vi = warm.layout().index("integrations");
+  ASSERT_GE(vi, 0);
+  long points = 0, integrations = 0, ones = 0;
+  for (const auto& [row, r] : a) {
+    for (std::size_t j = 0; j < 31; ++j) {
+      ASSERT_EQ(status(warm, r, "status", j), 0) << "row " << row << " point " << j;
+      ASSERT_EQ(status(cold, b.at(row), "status", j), 0);
+      expect_same_rod_displacements(warm, r, cold, b.at(row), j);
+      EXPECT_NEAR(*values(warm, r, "feed", j), *values(cold, b.at(row), "feed", j), 1e-8);
+      if (j == 0) continue;
+      const int n = r.columns[vi].i32[j];
+      EXPECT_LE(n, 3) << "row " << row << " point " << j;
+      ++points;
+      integrations += n;
+      ones += n == 1;
+    }
+  }
+  EXPECT_GT(ones, points / 2);
+  EXPECT_LT(static_cast<double>(integrations) / static_cast<double>(points), 1.5);
 }
 
 }  // namespace

@@ -711,10 +711,14 @@ bool run_dls(const Robot& robot, IkWorkspace& ws, const IkConditions& c, const R
 /// i also takes the mean (over the region, on the arcs) of the loads' moment about the
 /// axis, [R^T M_load(s)]_xy, so that the arcs stay arcs on average.
 bool cold_guess(const Robot& robot, const ResolvedConditions& rc, const Eigen::Vector3d& p_n,
-                const Eigen::Matrix3d& R_n, std::vector<Eigen::Vector2d>* mu, double* feed) {
+                const Eigen::Matrix3d& R_n, std::vector<Eigen::Vector2d>* mu, double* feed,
+                bool* exact = nullptr) {
   const double c = robot.region(1).bending / robot.region(0).bending;
   const detail::TwoArcSolution vc = detail::solve_two_arcs(robot, p_n, R_n, c, nullptr, true);
   const bool use_vc = vc.ok;
+  // The guess is the solution itself without loads on balanced rods (docs/model.md §5.3)
+  // when it comes from the arcs with the stem's coupling.
+  if (exact) *exact = use_vc && !has_loads(rc) && robot.rods_balanced();
   const detail::TwoArcSolution t = use_vc ? vc : detail::solve_two_arcs(robot, p_n, R_n, 0.0, nullptr, true);
   if (!t.ok) return false;
   Eigen::Vector2d b[2] = {-robot.region(1).bending / robot.region(1).length * t.beta1,
@@ -895,8 +899,32 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     }
     return prob.to_z(mu, std::clamp(feed, 0.0, o.max_feed));
   };
-  Eigen::VectorXd zc;  // the cold guess of this target, once computed
-  Eigen::VectorXd* z_cold = &zc;
+  // This target's cold guess, computed once (by the first stage that needs it), and
+  // whether it is the solution itself (cold_guess's `exact`: no loads, balanced rods, the
+  // arcs with the stem's coupling), its feed inside the bounds and no other constraint
+  // moving it (returned).
+  Eigen::VectorXd z_cold;
+  bool cold_exact = false;
+  auto this_cold_z = [&]() {
+    if (z_cold.size() == 5) return cold_exact;
+    std::vector<Eigen::Vector2d> mu;
+    double feed = 0;
+    bool exact = false;
+    if (!cold_guess(robot, rc, p_n, R_n, &mu, &feed, &exact)) {
+      mu.assign(2, Eigen::Vector2d::Zero());
+      feed = std::max(0.0, p_n.z() - robot.flexible_length());
+      exact = false;
+    }
+    exact = exact && feed >= 0 && feed <= o.max_feed;
+    z_cold = prob.to_z(mu, std::clamp(feed, 0.0, o.max_feed));
+    if (exact) {
+      Eigen::VectorXd projected = z_cold;
+      prob.project(&projected);
+      exact = z_cold.allFinite() && projected == z_cold;
+    }
+    cold_exact = exact;
+    return cold_exact;
+  };
   // 1. Warm start.
   if (guess && guess->method == IkMethod::tip_to_base && static_cast<int>(guess->mu.size()) == 2) {
     sum->warm = true;
@@ -915,14 +943,21 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
         run->r = guess->residual;
         run->r.head<3>() += (p_n - guess->solved_p) / L;
       }
-      // A far target (the shifted residual above cold_offset_above): from the new target's
-      // cold guess plus the guess's offset from the cold guess of the target it solved.
-      if (known && inf_norm(run->r) > guess->cold_offset_above) {
+      if (!has_loads(rc) && this_cold_z()) {
+        // Unloaded: from the cold guess, the solution itself, with the guess's Jacobian
+        // (one integration, against 3-10 from a neighbour's solution on the shipped
+        // unloaded IK grids: README, Performance).
+        run->z = z_cold;
+        known = false;
+      } else if (known && inf_norm(run->r) > guess->cold_offset_above) {
+        // A far target (the shifted residual above cold_offset_above): from the new
+        // target's cold guess plus the guess's offset from the cold guess of the target
+        // it solved.
         const Eigen::VectorXd offset =
             prob.to_z(guess->mu, guess->feed) - cold_z(*guess->solved_loads, guess->solved_p, guess->solved_R);
-        *z_cold = cold_z(rc, p_n, R_n);
-        if (offset.allFinite() && z_cold->allFinite()) {
-          run->z = *z_cold + offset;
+        this_cold_z();
+        if (offset.allFinite() && z_cold.allFinite()) {
+          run->z = z_cold + offset;
           prob.project(&run->z);
           known = false;
         }
@@ -938,9 +973,9 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
     if (o.plain_newton || !o.cold_fallback) return false;
   }
   // 2. Cold start from the unloaded arcs.
-  if (z_cold->size() != 5) *z_cold = cold_z(rc, p_n, R_n);
+  this_cold_z();
   TipToBaseRun cold;
-  cold.z = *z_cold;
+  cold.z = z_cold;
   if (t2b_lm(prob, o, o.max_iterations, sum, &cold, false) == numerics::LmEnd::converged) {
     *run = cold;
     return true;
@@ -956,7 +991,7 @@ bool tip_to_base(const Robot& robot, TipToBase& prob, const ResolvedConditions& 
   const ResolvedConditions unloaded = scaled_loads(rc, 0.0);
   const bool loaded = has_loads(rc);
   TipToBaseRun c0;
-  c0.z = *z_cold;
+  c0.z = z_cold;
   bool ok = false;
   if (loaded) {
     prob.set(unloaded, p_n, R_n);
