@@ -32,6 +32,19 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 Study load(const std::string& text) { return load_study_yaml(text, "ik.yaml"); }
 
+/// An IK study and the same study cold (`solver: {warm_start: false}`), each run row by
+/// row: the warm one on `warm_threads` threads, the cold one on 2 (TBB). Used as
+/// `const WarmAndCold wc(text, 2); const auto& [warm, cold, a, b] = wc;`.
+struct WarmAndCold {
+  WarmAndCold(const std::string& text, int warm_threads)
+      : warm(load(text)),
+        cold(load(text + "solver: {warm_start: false}\n")),
+        a(run_rows(warm, Backend::tbb, warm_threads)),
+        b(run_rows(cold, Backend::tbb, 2)) {}
+  const Engine warm, cold;
+  const std::map<std::size_t, RowResult> a, b;  ///< the warm and the cold rows
+};
+
 /// Column `name` of a row (f64), values of point j.
 const double* values(const Engine& e, const RowResult& r, const char* name, std::size_t j) {
   const int v = e.layout().index(name);
@@ -277,10 +290,8 @@ TEST(IkStudy, BitIdenticalForAnyThreadCountAndBackend) {
 
 TEST(IkStudy, ChainedRowsEqualColdSolves) {
   const std::string text = kFullPose;
-  const Engine warm(load(text));
-  const Engine cold(load(text + "solver: {warm_start: false}\n"));
-  const auto a = run_rows(warm, Backend::tbb, 2);
-  const auto b = run_rows(cold, Backend::tbb, 2);
+  const WarmAndCold wc(text, 2);
+  const auto& [warm, cold, a, b] = wc;
   const std::size_t L = warm.study().row_length();
   for (const auto& [row, r] : a) {
     for (std::size_t j = 0; j < L; ++j) {
@@ -467,10 +478,8 @@ axes:
   - {param: target_x, linspace: [-60mm, 60mm, 9]}
 outputs: {rod_displacements: true}
 )";
-  const Engine warm(load(text));
-  const Engine cold(load(text + "solver: {warm_start: false}\n"));
-  const auto a = run_rows(warm, Backend::tbb, 2);
-  const auto b = run_rows(cold, Backend::tbb, 2);
+  const WarmAndCold wc(text, 2);
+  const auto& [warm, cold, a, b] = wc;
   const std::size_t L = warm.study().row_length();
   const int vi = warm.layout().index("integrations");
   ASSERT_GE(vi, 0);
@@ -516,10 +525,8 @@ axes:
   - {param: target_x, linspace: [-30mm, 30mm, 31]}
 outputs: {rod_displacements: true}
 )";
-  const Engine warm(load(text));
-  const Engine cold(load(text + "solver: {warm_start: false}\n"));
-  const auto a = run_rows(warm, Backend::tbb, 1);
-  const auto b = run_rows(cold, Backend::tbb, 2);
+  const WarmAndCold wc(text, 1);
+  const auto& [warm, cold, a, b] = wc;
   const int vi = warm.layout().index("integrations");
   long points = 0, integrations = 0;
   for (const auto& [row, r] : a) {
@@ -620,10 +627,8 @@ axes:
   - {param: target_x, linspace: [-30mm, 30mm, 31]}
 outputs: {cc: true, cc_command: true, rod_displacements: true}
 )";
-  const Engine warm(load(text));
-  const Engine cold(load(text + "solver: {warm_start: false}\n"));
-  const auto a = run_rows(warm, Backend::tbb, 1);
-  const auto b = run_rows(cold, Backend::tbb, 2);
+  const WarmAndCold wc(text, 1);
+  const auto& [warm, cold, a, b] = wc;
   const int vi = warm.layout().index("integrations");
   ASSERT_GE(vi, 0);
   long points = 0, integrations = 0, ones = 0;
