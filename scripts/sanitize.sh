@@ -46,7 +46,8 @@ esac
 build() {
   local t0
   t0=$(date +%s)
-  cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
+  source scripts/ccache.sh
+  cmake -S . -B build-asan "${vcmap_launcher[@]}" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
     -DCMAKE_C_FLAGS_DEBUG="-O1 -gline-tables-only" -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_C_COMPILER="$CC" \
     -DVCMAP_FUZZ=ON -DVCMAP_BUILD_BENCH=OFF -DVCMAP_PYTHON=OFF \
     -DVCMAP_TEST_TIMEOUT="${VCMAP_ASAN_TEST_TIMEOUT:-300}" >/dev/null

@@ -3,7 +3,7 @@
 # already present are skipped, and apt is not touched at all when nothing is missing.
 set -euo pipefail
 pkgs=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git ccache
   libeigen3-dev libtbb-dev libhdf5-dev hdf5-tools libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libomp-dev nlohmann-json3-dev
   python3-numpy python3-h5py python3-matplotlib python3-xarray python3-netcdf4

@@ -24,7 +24,8 @@ stage release-tests ctest --test-dir build --output-on-failure -j"$jobs"
 # that CMake does not pick the serial library) and its tests (label mpi; they start
 # mpirun themselves and set Open MPI's run-as-root variables for it only).
 mpi_build() {
-  cmake -S . -B build-mpi -DCMAKE_BUILD_TYPE=Release -DVCMAP_MPI=ON -DVCMAP_BUILD_BENCH=OFF \
+  source scripts/ccache.sh  # core/ and the paper robot come from the Release build's cache
+  cmake -S . -B build-mpi -DCMAKE_BUILD_TYPE=Release -DVCMAP_MPI=ON -DVCMAP_BUILD_BENCH=OFF "${vcmap_launcher[@]}" \
     -DHDF5_C_COMPILER_EXECUTABLE=/usr/bin/h5pcc >/dev/null
   cmake --build build-mpi -j"$jobs" --target vcmap mpi_run_cli_test
 }

@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc 2>/dev/null || echo 2)
 bash scripts/setup.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DVCMAP_PYTHON=ON >/dev/null
+source scripts/ccache.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DVCMAP_PYTHON=ON "${vcmap_launcher[@]}" >/dev/null
 cmake --build build -j"$jobs" --target vcmap_python vcmap
 export PYTHONPATH="$PWD/build/python${PYTHONPATH:+:$PYTHONPATH}"
 export VCMAP_EXE="$PWD/build/analyzer/vcmap" VCMAP_SOURCE_DIR="$PWD"
