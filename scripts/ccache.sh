@@ -10,7 +10,8 @@ if [ "${VCMAP_CCACHE:-1}" = "1" ] && command -v ccache >/dev/null 2>&1; then
   export CCACHE_DIR="${CCACHE_DIR:-$PWD/.ccache}"
   export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
   vcmap_launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
-elif [ "${VCMAP_CCACHE:-1}" = "0" ]; then
-  # Off: clear a launcher that an earlier configure of the same tree cached.
+else
+  # Off or not installed: clear a launcher that an earlier configure of the same tree
+  # cached (a tree configured with ccache would not build once it is gone).
   vcmap_launcher=(-UCMAKE_CXX_COMPILER_LAUNCHER -UCMAKE_C_COMPILER_LAUNCHER)
 fi
